@@ -1,0 +1,46 @@
+# spinrig: `make demo` shows the emulated rig working, `make test` runs every test.
+# Each target provisions what it needs (firmware/toolchain/provision.sh), once.
+SHELL := /bin/bash
+.SHELLFLAGS := -eo pipefail -c
+.DEFAULT_GOAL := help
+
+VENV := .venv
+PY   := $(VENV)/bin/python
+PIO  := $(VENV)/bin/pio
+RIG  := $(VENV)/bin/rig
+ELF  := .pio/build/uno/firmware.elf
+PORT ?=
+
+export PLATFORMIO_CORE_DIR := $(CURDIR)/.pio-core
+export PLATFORMIO_DISABLE_UPGRADE_CHECK := true
+export PLATFORMIO_SETTING_ENABLE_TELEMETRY := No
+
+.PHONY: help setup firmware flash test demo clean
+
+help:
+	@echo "make demo      provision, build the firmware, run it in the emulated rig"
+	@echo "make test      provision, build, run the whole test suite"
+	@echo "make setup     Debian packages, .venv, PlatformIO core dir (once)"
+	@echo "make firmware  build the Uno image and print its flash/RAM use"
+	@echo "make flash     upload to a real Uno (PORT=/dev/ttyACM0)"
+
+setup:
+	@firmware/toolchain/provision.sh all
+
+firmware: setup
+	@$(PIO) run -s -e uno
+	@firmware/toolchain/size_report.sh $(ELF)
+
+flash: setup
+	@port="$(PORT)"; [ -n "$$port" ] || port=$$($(PY) -m spinrig.host.ports --uno-port) || \
+	  { echo "flash: no Uno found: plug it in or give PORT=/dev/ttyACM0" >&2; exit 2; }; \
+	$(PIO) run -e uno -t upload --upload-port "$$port"
+
+test: firmware
+	@$(PY) -m pytest -q
+
+demo: firmware
+	@$(PY) -m spinrig.host.demo
+
+clean:
+	rm -rf .pio build

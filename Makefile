@@ -17,6 +17,11 @@ export PLATFORMIO_SETTING_ENABLE_TELEMETRY := No
 
 .PHONY: help setup firmware flash test demo clean
 
+# Each area adds its own targets (protocol, fuzz, emulator, bench-*) in a fragment beside its
+# code, and appends to TEST_DEPS what `make test` must build first.
+TEST_DEPS :=
+include $(sort $(wildcard protocol/*.mk firmware/*.mk firmware/emulator/*.mk sim/*.mk host/*.mk))
+
 help:
 	@echo "make demo      provision, build the firmware, run it in the emulated rig"
 	@echo "make test      provision, build, run the whole test suite"
@@ -36,10 +41,10 @@ flash: setup
 	  { echo "flash: no Uno found: plug it in or give PORT=/dev/ttyACM0" >&2; exit 2; }; \
 	$(PIO) run -e uno -t upload --upload-port "$$port"
 
-test: firmware
+test: firmware $(TEST_DEPS)
 	@$(PY) -m pytest -q
 
-demo: firmware
+demo: firmware $(TEST_DEPS)
 	@$(PY) -m spinrig.host.demo
 
 clean:

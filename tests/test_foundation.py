@@ -2,12 +2,13 @@
 import subprocess
 import sys
 import time
+from pathlib import Path
 
 import spinrig.host
 import spinrig.protocol
 import spinrig.sim
 
-from conftest import ROOT
+ROOT = Path(__file__).resolve().parents[1]
 
 
 def test_packages_map_to_top_level_directories():

@@ -23,11 +23,17 @@ TEST_DEPS :=
 include $(sort $(wildcard protocol/*.mk firmware/*.mk firmware/emulator/*.mk sim/*.mk host/*.mk))
 
 help:
-	@echo "make demo      provision, build the firmware, run it in the emulated rig"
-	@echo "make test      provision, build, run the whole test suite"
-	@echo "make setup     Debian packages, .venv, PlatformIO core dir (once)"
-	@echo "make firmware  build the Uno image and print its flash/RAM use"
-	@echo "make flash     upload to a real Uno (PORT=/dev/ttyACM0)"
+	@echo "make demo            provision, build, run 'rig --port emu:// spin -10' on the emulated rig"
+	@echo "make test            provision, build, run the whole test suite"
+	@echo "make setup           Debian packages, .venv, PlatformIO core dir (once)"
+	@echo "make firmware        build the Uno image and print its flash/RAM use"
+	@echo "make flash           upload to a real Uno (PORT=/dev/ttyACM0, else the one Uno found)"
+	@echo "make emulator        build the emulated rig (simavr harness)"
+	@echo "make protocol        regenerate header, tables, PROTOCOL.md from protocol/spec.toml"
+	@echo "make protocol-check  fail if the generated protocol files are stale"
+	@echo "make fuzz            1e6-input sanitizer fuzz of the firmware's frame parser"
+	@echo "make bench-sim       simulation benchmark (JSON)"
+	@echo "make bench-firmware  emulated-rig firmware benchmark (JSON)"
 
 setup:
 	@firmware/toolchain/provision.sh all
@@ -44,7 +50,7 @@ flash: setup
 test: firmware $(TEST_DEPS)
 	@$(PY) -m pytest -q
 
-demo: firmware $(TEST_DEPS)
+demo: firmware emulator
 	@$(PY) -m spinrig.host.demo
 
 clean:

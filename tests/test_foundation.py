@@ -23,18 +23,25 @@ def test_rig_help_runs_as_a_process():
     assert "Usage:" in out.stdout
 
 
-def test_firmware_boots_in_simavr_and_prints_its_banner(firmware_elf):
-    proc = subprocess.Popen(["simavr", "-m", "atmega328p", "-f", "16000000", str(firmware_elf)],
-                            stdout=subprocess.PIPE, stderr=subprocess.STDOUT)
-    try:
-        seen = b""
+def test_firmware_boots_in_simavr_and_announces_itself_over_its_uart(firmware_elf):
+    """The built image runs in the emulated Uno and its first frame is a BOOT event."""
+    import serial
+    from spinrig.host.emulator import Emulator
+    from spinrig.protocol import PROTOCOL_VERSION, SCHEMA_HASH, FrameDecoder
+
+    decoder = FrameDecoder()
+    with Emulator(firmware_elf, eeprom=None) as emu, serial.Serial(emu.port, 115200, timeout=0.2) as port:
+        emu.reset(flush=True)
+        messages = []
         deadline = time.monotonic() + 20
-        while b"spinrig" not in seen and time.monotonic() < deadline:
-            seen += proc.stdout.read1(256)
-    finally:
-        proc.kill()
-        proc.wait()
-    assert b"spinrig firmware" in seen
+        while not messages and time.monotonic() < deadline:
+            messages = decoder.feed(port.read(256))
+    assert messages, "the firmware printed no valid frame"
+    boot = messages[0]
+    assert (boot.kind, boot.name) == ("event", "BOOT")
+    assert (boot.fields["proto_major"], boot.fields["proto_minor"]) == PROTOCOL_VERSION
+    assert boot.fields["schema_hash"] == SCHEMA_HASH
+    assert boot.fields["motors"] == 2
 
 
 PROVISION = ROOT / "firmware" / "toolchain" / "provision.sh"

@@ -1,0 +1,162 @@
+"""`rig flash` (build + upload with PlatformIO, then check HELLO) and `rig emulator` (the emulated rig)."""
+import os
+import shutil
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import click
+
+from spinrig.host import ports as portlib
+from spinrig.host.cli import json_option, pass_options
+from spinrig.host.errors import BadInput, Unreachable
+from spinrig.host.output import emit_json
+from spinrig.host.params import PORT
+
+UPLOAD_ENV = "uno"
+FAILURE_TAIL_LINES = 3
+
+
+def find_project(given=None):
+    """The checkout holding platformio.ini: --project-dir, this package's checkout, or the cwd."""
+    candidates = [Path(given)] if given else [Path(__file__).resolve().parents[1], Path.cwd()]
+    for candidate in candidates:
+        if (candidate / "platformio.ini").is_file():
+            return candidate
+    where = given or "this installation or the current directory"
+    raise BadInput(f"no platformio.ini in {where}: run `rig flash` inside a spinrig checkout, "
+                   "or give --project-dir")
+
+
+def pio_command():
+    """PlatformIO next to this Python (the project's .venv) or on PATH."""
+    beside = Path(sys.executable).with_name("pio")
+    if beside.exists():
+        return str(beside)
+    found = shutil.which("pio") or shutil.which("platformio")
+    if not found:
+        raise BadInput("PlatformIO not found: `make setup` installs it into .venv")
+    return found
+
+
+def pio_environment(project):
+    """The Makefile's PlatformIO settings: project-local core dir, no upgrade check, no telemetry."""
+    env = dict(os.environ)
+    core = project / ".pio-core"
+    if core.is_dir():
+        env.setdefault("PLATFORMIO_CORE_DIR", str(core))
+    env.setdefault("PLATFORMIO_DISABLE_UPGRADE_CHECK", "true")
+    env.setdefault("PLATFORMIO_SETTING_ENABLE_TELEMETRY", "No")
+    return env
+
+
+def upload_port(given):
+    """A real serial device to upload to; URLs and missing devices fail before anything is built."""
+    port = portlib.resolve(given)
+    if port.startswith("emu://"):
+        raise BadInput("emu:// runs the built image directly: `make firmware` rebuilds it, nothing to flash")
+    if "://" in port:
+        raise BadInput(f"{port}: avrdude uploads over a serial device (e.g. /dev/ttyACM0), not a URL")
+    if not os.path.exists(port):
+        raise Unreachable(f"no device at {port}: plug the Uno in, or choose another port (`rig ports`)")
+    return port
+
+
+def run_pio(project, args, quiet):
+    """Run PlatformIO; its output goes to stderr (or nowhere with --json); one line on failure."""
+    process = subprocess.run([pio_command(), "run", "-d", str(project), "-e", UPLOAD_ENV, *args],
+                             env=pio_environment(project), stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
+                             text=True)
+    if not quiet:
+        sys.stderr.write(process.stdout)
+    if process.returncode != 0:
+        lines = [line.strip() for line in process.stdout.splitlines() if line.strip()]
+        hint = " | ".join(lines[-FAILURE_TAIL_LINES:]) or f"exit {process.returncode}"
+        raise Unreachable(f"`pio run {' '.join(args)}` failed ({hint}): check the port and cable; "
+                          "-v shows PlatformIO's output")
+
+
+@click.command()
+@click.option("--port", "flash_port", type=PORT, help="Upload to this device (default: the global --port, "
+              "else the single Uno found).")
+@click.option("--project-dir", type=click.Path(file_okay=False), help="The spinrig checkout (platformio.ini).")
+@json_option
+@pass_options
+def flash(options, flash_port, project_dir):
+    """Build the firmware if needed, upload it with PlatformIO, then check HELLO's versions.
+
+    \b
+    Examples:
+      rig flash
+      rig flash --port /dev/ttyACM0
+      RIG_PORT=/dev/ttyUSB0 rig flash
+    """
+    port = upload_port(flash_port or options.port)
+    project = find_project(project_dir)
+    quiet = options.json or not options.verbose
+    if not options.json:
+        click.echo(f"building and uploading to {port} ...", err=True)
+    run_pio(project, ["-t", "upload", "--upload-port", port], quiet)
+    from spinrig.host.connection import RigConnection
+    from spinrig.host.versions import compatibility
+    with RigConnection(port, baud=options.baud, verbose=options.verbose) as rig:
+        hello = rig.hello
+    if options.json:
+        emit_json({"port": port, "firmware": hello.firmware_text, "protocol": hello.protocol_text,
+                   "schema_hash": hello.schema_hash, "compatibility": compatibility(hello)})
+    else:
+        click.echo(f"flashed {port}: firmware {hello.firmware_text}, protocol {hello.protocol_text} "
+                   f"(schema 0x{hello.schema_hash:04X}): {compatibility(hello)}")
+
+
+@click.command()
+@click.option("--ppr", type=click.IntRange(0, 64), default=20, show_default=True,
+              help="Encoder pulses per revolution; 0 = no encoders (open loop).")
+@click.option("--eeprom", type=click.Path(dir_okay=False),
+              help="EEPROM file (default: the one `--port emu://` uses; 'none' = blank, not kept).")
+@click.option("--speed", type=click.FloatRange(0, 100), default=1.0, show_default=True,
+              help="Simulated time per real second; 0 = as fast as possible.")
+@click.option("--elf", type=click.Path(dir_okay=False, exists=True), help="Firmware image (default: the built one).")
+@json_option
+@pass_options
+def emulator(options, ppr, eeprom, speed, elf):
+    """Run the emulated rig (the real firmware in simavr) in the foreground; print its pty.
+
+    Another terminal then talks to it like to a real Uno. Ctrl-C stops it (its EEPROM is kept).
+
+    \b
+    Examples:
+      rig emulator                      then: rig --port /dev/pts/N spin -10
+      rig emulator --ppr 0              no encoders: open-loop spin
+      rig --json emulator               {"pty": ...} on the first line
+    """
+    from spinrig.host.connection import SignalGuard
+    from spinrig.host.emulator import Emulator, EmulatorError, default_eeprom_path
+    if eeprom is None:
+        eeprom = default_eeprom_path()
+    elif eeprom.lower() == "none":
+        eeprom = None
+    try:
+        emu = Emulator(elf, eeprom=eeprom, ppr=ppr, speed=speed).start()
+    except EmulatorError as exc:
+        raise Unreachable(" ".join(str(exc).split())) from exc
+    try:
+        with SignalGuard():
+            if options.json:
+                emit_json({"pty": emu.port, "elf": str(emu.elf), "eeprom": str(eeprom) if eeprom else None,
+                           "ppr": ppr, "speed": speed})
+            else:
+                click.echo(f"emulated rig on {emu.port} (firmware {emu.elf}, {ppr} ppr, "
+                           f"EEPROM {eeprom or 'blank'})")
+                click.echo(f"  try: rig --port {emu.port} status      Ctrl-C stops it", err=True)
+            sys.stdout.flush()
+            while emu.running:
+                time.sleep(0.2)
+            raise Unreachable(f"the emulator exited on its own (code {emu.returncode})")
+    except KeyboardInterrupt:
+        pass
+    finally:
+        emu.stop()
+    if not options.json:
+        click.echo("emulator stopped", err=True)

@@ -1,0 +1,140 @@
+"""The operator console of `rig spin`: f/Enter fire (confirmed), s stop, r spin up again, q quit."""
+import time
+
+import click
+
+from spinrig.host.keys import ENTER, EOF
+from spinrig.host.spinning import fire_shot, latched_problem, stopped_by_itself
+
+KEYS_HELP = "keys: f or Enter = fire (asks first), s = stop, r = spin up again, q = quit (stops)"
+CONFIRM_TIMEOUT_S = 15.0
+MANUAL_VALVE_TIMEOUT_S = 60.0
+SHOT_STATES = {"ARMED", "FIRE"}      # passed through by every shot: not worth a line each
+
+
+class Screen:
+    """The console's output: a live status line on stderr, lasting lines above it."""
+
+    def __init__(self, progress, results_to_stdout=True):
+        self.progress = progress
+        self.results_to_stdout = results_to_stdout
+
+    def live(self, text):
+        self.progress.update(text)
+
+    def say(self, text):
+        """A line that stays: on stdout (the session's record) unless stdout carries JSON."""
+        self.progress.done()
+        click.echo(text, err=not self.results_to_stdout)
+
+    def ask(self, text):
+        self.progress.done()
+        click.echo(text, err=True)
+
+
+def live_line(status):
+    a, b = status.measured_hz
+    return (f"{status.state:<7} A {a:+7.2f} Hz  B {b:+7.2f} Hz  (target {status.target_hz:+.2f})   "
+            "[f]ire [s]top [r]espin [q]uit")
+
+
+def shot_line(shot):
+    a, b = shot.measured_hz
+    when = time.strftime("%H:%M:%S", time.localtime(shot.fired_at)) + f".{int(shot.fired_at * 1000) % 1000:03d}"
+    valve = f"valve {shot.valve_ms} ms" if shot.valve_ms else "manual valve"
+    text = f"shot #{shot.shot} at {when}: A {a:+.3f} Hz, B {b:+.3f} Hz (target {shot.target_hz:+.2f}), {valve}"
+    if shot.opened_at is not None:
+        oa, ob = shot.opened_hz
+        text += (f"; opened by hand {shot.opened_at - shot.fired_at:.2f} s after FIRE "
+                 f"at A {oa:+.3f} Hz, B {ob:+.3f} Hz")
+    return text
+
+
+class OperatorConsole:
+    """Key loop over a READY rig; raises DeviceFault (exit 5) or Unreachable (exit 4) when the rig does.
+
+    respin() is called for `r` and must spin up again and report READY (it is `rig spin`'s own
+    spin-up, so the console shows exactly what the command shows).
+    """
+
+    def __init__(self, rig, keys, target_hz, screen, respin):
+        self.rig = rig
+        self.keys = keys
+        self.target_hz = target_hz
+        self.screen = screen
+        self.respin = respin
+        self.shots = []
+        self.status = rig.client.status()
+
+    def run(self):
+        self.screen.ask(KEYS_HELP)
+        while True:
+            key = self.keys.read_key(timeout=0.1)
+            self.refresh()
+            if key is None:
+                continue
+            if key in ("f", ENTER):
+                self.fire()
+            elif key == "s":
+                self.rig.stop()
+                self.screen.say("motors stopped: r spins up again, q quits")
+            elif key == "r":
+                self.respin()
+            elif key in ("q", EOF):
+                return self.shots
+            elif key in ("?", "h"):
+                self.screen.ask(KEYS_HELP)
+            else:
+                self.screen.ask(f"key {key!r} does nothing here; {KEYS_HELP}")
+
+    def refresh(self):
+        """Take in what the rig reported; stop on a fault, E-stop or lost link; redraw the live line."""
+        self.rig.check_link()
+        before = self.status.state
+        self.status = self.rig.events.next_reading(self.status, timeout=0.0, client=self.rig.client)
+        problem = latched_problem(self.status)
+        if problem:
+            raise problem
+        if self.status.state != before:
+            reason = self.rig.events.last_reason
+            problem = stopped_by_itself(self.status, reason)
+            if problem:
+                raise problem
+            if not {before, self.status.state} & SHOT_STATES:
+                self.screen.say(f"{before} -> {self.status.state}" + (f" ({reason})" if reason else ""))
+        self.screen.live(live_line(self.status))
+
+    def _wait_key(self, timeout_s):
+        deadline = time.monotonic() + timeout_s
+        while time.monotonic() < deadline:
+            key = self.keys.read_key(timeout=0.1)
+            self.refresh()
+            if key is not None:
+                return key
+        return None
+
+    def fire(self):
+        from spinrig.host.client import NakError
+        if self.status.state != "READY":
+            self.screen.say(f"not READY ({self.status.state}): wait for READY, or r to spin up again")
+            return
+        self.keys.flush()           # before asking: a key typed after the question must count
+        self.screen.ask(f"fire at {self.target_hz:+.2f} Hz? press y to fire, any other key cancels")
+        if self._wait_key(CONFIRM_TIMEOUT_S) != "y":
+            self.screen.say("not fired")
+            return
+        try:
+            shot = fire_shot(self.rig, self.target_hz, wait_for_manual_valve=self._manual_valve)
+        except NakError as exc:
+            if exc.name in ("FAULT_LATCHED", "ESTOP_LATCHED"):
+                raise
+            self.screen.say(f"not fired: the rig refused {exc.request}: {exc.name} ({exc.description.rstrip('.')})")
+            return
+        self.shots.append(shot)
+        self.screen.say(shot_line(shot))
+        self.status = self.rig.client.status()     # the shot consumed the telemetry meanwhile
+
+    def _manual_valve(self):
+        self.keys.flush()
+        self.screen.ask(">>> no valve fitted: OPEN THE VALVE NOW, then press Enter <<<")
+        self._wait_key(MANUAL_VALVE_TIMEOUT_S)

@@ -1,0 +1,157 @@
+"""Exit codes of `rig` and the one place that turns every error into one line plus an exit code."""
+import sys
+import traceback
+
+import click
+
+# The documented exit codes (README, `rig --help`).
+OK = 0
+INTERNAL = 1          # an unexpected error: a bug; -v shows the traceback
+USAGE = 2             # bad input: unknown option, out-of-range value, malformed --set, port choice
+NOT_READY = 3         # the rig did not reach READY in time
+UNREACHABLE = 4       # no device, no HELLO, lost connection, protocol mismatch
+DEVICE_FAULT = 5      # the device latched a fault or an emergency stop
+INTERRUPTED = 130     # Ctrl-C (128 + SIGINT); SIGTERM/SIGHUP give 128 + their number
+
+EXIT_CODES_HELP = (
+    "Exit codes: 0 ok, 2 bad input, 3 not READY in time, 4 device unreachable / no HELLO / "
+    "protocol mismatch, 5 device fault or E-stop, 130 interrupted (motors stopped)."
+)
+
+# NAK error names (protocol/spec.toml [[errors]]) by the exit code they mean for the user.
+NAK_EXIT_CODES = {
+    "FAULT_LATCHED": DEVICE_FAULT,
+    "ESTOP_LATCHED": DEVICE_FAULT,
+    "EEPROM": DEVICE_FAULT,
+    "OUT_OF_RANGE": USAGE,
+    "BAD_ARGUMENT": USAGE,
+    "UNKNOWN_KEY": USAGE,
+    "NO_ENCODERS": USAGE,
+    "WRONG_STATE": USAGE,
+    "NOT_ARMED": USAGE,
+    "NOT_READY": USAGE,
+}
+
+# What the user can do about a NAK, by its error name.
+NAK_FIXES = {
+    "FAULT_LATCHED": "see `rig status`, fix the cause, then `rig clear`",
+    "ESTOP_LATCHED": "make the rig safe, then `rig clear`",
+    "WRONG_STATE": "stop the motors first (`rig stop`)",
+    "NO_ENCODERS": "fit encoders and set `rig config set enc_ppr 20`",
+    "EEPROM": "the Uno's EEPROM may be worn: retry, then replace the board",
+    "UNKNOWN_MESSAGE": "the firmware is older than this host: run `rig flash`",
+}
+
+
+class RigError(Exception):
+    """An error the user can act on: `str()` is the one line shown, `exit_code` the exit status."""
+
+    exit_code = INTERNAL
+
+    def __init__(self, message, exit_code=None):
+        super().__init__(message)
+        if exit_code is not None:
+            self.exit_code = exit_code
+
+
+class BadInput(RigError):
+    exit_code = USAGE
+
+
+class NotReadyInTime(RigError):
+    exit_code = NOT_READY
+
+
+class Unreachable(RigError):
+    exit_code = UNREACHABLE
+
+
+class DeviceFault(RigError):
+    exit_code = DEVICE_FAULT
+
+
+class Terminated(BaseException):
+    """SIGTERM/SIGHUP arrived: unwinds like Ctrl-C, so the same cleanup stops the motors."""
+
+    def __init__(self, signum):
+        super().__init__(signum)
+        self.signum = signum
+
+
+def lost_link_line(cause, url=None):
+    """The one line for a port that failed mid-session (cable pulled, emulator gone)."""
+    where = f" on {url}" if url else ""
+    reason = " ".join(str(cause).split()) or type(cause).__name__
+    return f"lost the rig{where} ({reason}): its lease stops the motors; check the cable, then `rig status`"
+
+
+def _client_module():
+    try:
+        from spinrig.host import client
+    except ImportError:
+        return None
+    return client
+
+
+def _nak_line(exc):
+    name = getattr(exc, "name", type(exc).__name__)
+    description = getattr(exc, "description", "") or ""
+    request = getattr(exc, "request", None)
+    head = f"device refused {request}: {name}" if request else f"device refused: {name}"
+    line = f"{head} ({description.rstrip('.')})" if description else head
+    fix = NAK_FIXES.get(name)
+    return (f"{line}: {fix}" if fix else line), NAK_EXIT_CODES.get(name, UNREACHABLE)
+
+
+def describe(exc):
+    """(one-line message, exit code) for any exception that reaches the command line."""
+    if isinstance(exc, RigError):
+        return str(exc), exc.exit_code
+    if isinstance(exc, click.exceptions.UsageError):
+        return _usage_line(exc), exc.exit_code
+    if isinstance(exc, click.ClickException):
+        return exc.format_message(), exc.exit_code
+    if isinstance(exc, Terminated):
+        return f"terminated by signal {exc.signum}: motors stopped", 128 + exc.signum
+    if isinstance(exc, (KeyboardInterrupt, click.Abort)):
+        return "interrupted: motors stopped", INTERRUPTED
+    client = _client_module()
+    if client is not None:
+        if isinstance(exc, client.NakError):
+            return _nak_line(exc)
+        if isinstance(exc, client.ProtocolMismatch):
+            return str(exc), UNREACHABLE
+        if isinstance(exc, client.DeviceTimeout):
+            return f"no reply from the rig ({exc}): check the cable and --port", UNREACHABLE
+        if isinstance(exc, client.LinkError):
+            return lost_link_line(exc), UNREACHABLE
+        if isinstance(exc, client.UnsupportedRequest):
+            return str(exc), UNREACHABLE
+        if isinstance(exc, client.DeviceError):
+            return f"device error: {exc}", UNREACHABLE
+    import serial
+    if isinstance(exc, serial.SerialException):
+        return f"serial port: {exc}: check the cable, or choose another port (`rig ports`)", UNREACHABLE
+    if type(exc).__name__ in ("EmulatorNotBuilt", "EmulatorError"):
+        return str(exc), UNREACHABLE
+    first = str(exc).strip().splitlines()[0] if str(exc).strip() else ""
+    return f"internal error: {type(exc).__name__}: {first} (rerun with -v for the traceback)", INTERNAL
+
+
+def _usage_line(exc):
+    """click's usage errors as one line: `rig spin: <problem> (see `rig spin --help`)`."""
+    ctx = exc.ctx
+    where = ctx.command_path if ctx is not None else "rig"
+    message = " ".join(exc.format_message().split())
+    return f"{where}: {message} (see `{where} --help`)"
+
+
+def report(exc, verbose=False, stream=None):
+    """Print `exc` as one line on stderr (after its traceback with -v); return the exit code."""
+    stream = stream or sys.stderr
+    message, code = describe(exc)
+    if verbose and not isinstance(exc, (click.ClickException, KeyboardInterrupt, click.Abort, Terminated)):
+        traceback.print_exception(exc, file=stream)
+    prefix = "" if message.startswith("rig") else "rig: "
+    print(prefix + " ".join(message.split()), file=stream, flush=True)
+    return code

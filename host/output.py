@@ -1,0 +1,83 @@
+"""How `rig` commands print: one JSON value with --json, aligned text otherwise, progress on stderr."""
+import json
+import sys
+import time
+
+import click
+
+
+def emit_json(value):
+    """The command's single machine-readable result on stdout."""
+    click.echo(json.dumps(value, separators=(", ", ": "), default=_plain))
+
+
+def _plain(value):
+    if hasattr(value, "_asdict"):
+        return value._asdict()
+    if hasattr(value, "__dataclass_fields__"):
+        return {name: getattr(value, name) for name in value.__dataclass_fields__}
+    if hasattr(value, "tolist"):
+        return value.tolist()
+    raise TypeError(f"cannot write {type(value).__name__} as JSON")
+
+
+def table(rows, headers, align=None):
+    """Rows of cells as aligned text lines (numbers right-aligned unless `align` says otherwise)."""
+    cells = [[str(h) for h in headers]] + [["" if c is None else str(c) for c in row] for row in rows]
+    widths = [max(len(row[i]) for row in cells) for i in range(len(headers))]
+    align = align or ["<" if i == 0 else ">" for i in range(len(headers))]
+    lines = []
+    for n, row in enumerate(cells):
+        lines.append("  ".join(f"{cell:{a}{w}}" for cell, a, w in zip(row, align, widths)).rstrip())
+        if n == 0:
+            lines.append("  ".join("-" * w for w in widths))
+    return "\n".join(lines)
+
+
+class Progress:
+    """One self-updating status line on a terminal's stderr; plain lines, less often, elsewhere.
+
+    Quiet when `enabled` is false (--json), so scripts see only their JSON on stdout.
+    """
+
+    def __init__(self, enabled=True, stream=None, interval_s=0.5):
+        self.stream = stream or sys.stderr
+        self.enabled = enabled
+        self.is_tty = enabled and self.stream.isatty()
+        self.interval_s = 0.0 if self.is_tty else interval_s
+        self._last = 0.0
+        self._width = 0
+
+    def update(self, text, force=False):
+        if not self.enabled:
+            return
+        now = time.monotonic()
+        if not force and now - self._last < self.interval_s:
+            return
+        self._last = now
+        if self.is_tty:
+            pad = max(0, self._width - len(text))
+            self.stream.write("\r" + text + " " * pad)
+            self._width = len(text)
+        else:
+            self.stream.write(text + "\n")
+        self.stream.flush()
+
+    def done(self, text=None):
+        """End the live line (optionally replacing it with `text`)."""
+        if not self.enabled:
+            return
+        if self.is_tty and self._width:
+            self.stream.write("\r" + " " * self._width + "\r")
+            self._width = 0
+        if text:
+            self.stream.write(text + "\n")
+        self.stream.flush()
+
+    def note(self, text):
+        """A line that stays, printed above the live line."""
+        if not self.enabled:
+            return
+        self.done()
+        self.stream.write(text + "\n")
+        self.stream.flush()

@@ -1,0 +1,205 @@
+"""`rig report`: a session's shots per setting (the essay's Table 4), the model beside them, Graph 4.
+
+Per setting, over its measured shots (status 'ok'):
+    mean spin and distance                      (Table 4's "average")
+    unc = (max - min) / 2                       (the essay's uncertainty)
+    std = sample standard deviation (n - 1)     (None for a single shot)
+The model is evaluated at the setting's MEAN MEASURED spin, which is how Graph 4 sets each
+averaged point against the model curve; residual = measured mean - prediction. The overall
+RMS is over the settings' residuals; the per-shot RMS (each shot against the model at its own
+measured spin, the quantity `rig calibrate` minimises) is reported beside it.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import asdict, dataclass
+from decimal import ROUND_HALF_UP, Decimal
+
+from pathlib import Path
+
+from .session_db import Session, Shot, ShotLog, ShotLogError
+
+
+@dataclass(frozen=True)
+class SettingSummary:
+    setting_hz: float
+    n: int
+    spin_hz: float
+    spin_unc_hz: float
+    spin_std_hz: float | None
+    distance_m: float
+    distance_unc_m: float
+    distance_std_m: float | None
+    first_bounce_m: float | None
+    first_bounce_n: int
+    predicted_m: float | None = None
+    residual_m: float | None = None
+
+
+def fixed(value: float | None, places: int, sign: bool = False) -> str:
+    """Round half up, as tables are printed by hand (0.715 -> 0.72), not half-even on binary floats."""
+    if value is None:
+        return ""
+    quantum = Decimal(1).scaleb(-places)
+    text = str(Decimal(f"{value:.12g}").quantize(quantum, rounding=ROUND_HALF_UP))
+    if text.startswith("-") and Decimal(text) == 0:
+        text = text[1:]
+    return f"+{text}" if sign and not text.startswith("-") else text
+
+
+def _spread(values: list[float]) -> tuple[float, float, float | None]:
+    n = len(values)
+    mean = math.fsum(values) / n
+    unc = (max(values) - min(values)) / 2
+    std = math.sqrt(math.fsum((v - mean) ** 2 for v in values) / (n - 1)) if n > 1 else None
+    return mean, unc, std
+
+
+def measured_shots(log: ShotLog, session: Session) -> list[Shot]:
+    shots = log.shots(session, statuses=("ok",))
+    if not shots:
+        raise ShotLogError(f"session {session.name!r} has no measured shots yet: "
+                           f"`rig session run {session.name}` records some")
+    return shots
+
+
+def summarise(shots: list[Shot]) -> list[SettingSummary]:
+    """One summary per spin setting, in ascending spin."""
+    by_setting: dict[float, list[Shot]] = {}
+    for shot in shots:
+        by_setting.setdefault(shot.setting_hz, []).append(shot)
+    rows = []
+    for setting in sorted(by_setting):
+        group = by_setting[setting]
+        spin = _spread([s.spin_hz for s in group])
+        distance = _spread([s.distance_m for s in group])
+        firsts = [s.first_bounce_m for s in group if s.first_bounce_m is not None]
+        rows.append(SettingSummary(setting, len(group), *spin, *distance,
+                                   math.fsum(firsts) / len(firsts) if firsts else None, len(firsts)))
+    return rows
+
+
+def model_label(sim_options) -> str:
+    """`slide, profile rig` (+ aero and --set overrides when not the defaults)."""
+    if sim_options.resolved_model() == "essay":
+        return "essay program (its Table 1)"
+    extra = "" if sim_options.aero == "stepanek" else f", aero {sim_options.aero}"
+    extra += "".join(f", {k}={v:g}" for k, v in sim_options.params.items())
+    return f"{sim_options.resolved_model()}, profile {sim_options.profile}{extra}"
+
+
+def model_distances(spins, sim_options):
+    """Predicted distance to the second bounce at each spin (vectorised)."""
+    import numpy as np
+    from spinrig.sim import predict_many
+    return np.asarray(predict_many(np.asarray(spins, dtype=float), **sim_options.kwargs()).distance_m, dtype=float)
+
+
+def with_predictions(rows: list[SettingSummary], sim_options) -> list[SettingSummary]:
+    predicted = model_distances([r.spin_hz for r in rows], sim_options)
+    return [SettingSummary(**{**asdict(r), "predicted_m": float(p), "residual_m": r.distance_m - float(p)})
+            for r, p in zip(rows, predicted)]
+
+
+def rms(values) -> float:
+    values = list(values)
+    return math.sqrt(math.fsum(v * v for v in values) / len(values))
+
+
+def shot_rms(shots: list[Shot], sim_options) -> float:
+    predicted = model_distances([s.spin_hz for s in shots], sim_options)
+    return rms(s.distance_m - float(p) for s, p in zip(shots, predicted))
+
+
+# ------------------------------------------------------------------------------------ output
+
+JSON_FIELDS = ("setting_hz", "n", "spin_hz", "spin_unc_hz", "spin_std_hz", "distance_m", "distance_unc_m",
+               "distance_std_m", "first_bounce_m", "predicted_m", "residual_m")
+
+
+def as_records(rows: list[SettingSummary]) -> list[dict]:
+    return [{k: getattr(r, k) for k in JSON_FIELDS} for r in rows]
+
+
+def as_text(session: Session, rows: list[SettingSummary], sim_options, n_shots: int, per_shot_rms: float) -> str:
+    from .output import table
+    first = any(r.first_bounce_m is not None for r in rows)
+    cells = [[fixed(r.setting_hz, 2), r.n, fixed(r.spin_hz, 2), fixed(r.spin_unc_hz, 2), fixed(r.spin_std_hz, 2),
+              fixed(r.distance_m, 3), fixed(r.distance_unc_m, 3), fixed(r.distance_std_m, 3)]
+             + ([fixed(r.first_bounce_m, 3)] if first else [])
+             + [fixed(r.predicted_m, 3), fixed(r.residual_m, 3, sign=True)] for r in rows]
+    headers = ["set Hz", "n", "spin Hz", "± Hz", "std Hz", "dist m", "± m", "std m"] + (["1st m"] if first else []) \
+        + ["model m", "resid m"]
+    setting_rms = rms(r.residual_m for r in rows)
+    return "\n".join([
+        f"session {session.name}: {n_shots} measured shots at {len(rows)} settings; "
+        f"model {model_label(sim_options)} at each setting's mean measured spin",
+        "± = (max - min) / 2 as in the essay's Table 4; std = sample standard deviation",
+        "",
+        table(cells, headers, align=[">"] * len(headers)),
+        "",
+        f"RMS residual {fixed(setting_rms, 3)} m over {len(rows)} settings "
+        f"({fixed(per_shot_rms, 3)} m over {n_shots} shots at their own measured spin)",
+    ])
+
+
+def as_csv(rows: list[SettingSummary]) -> str:
+    import csv
+    import io
+    out = io.StringIO()
+    writer = csv.DictWriter(out, JSON_FIELDS, lineterminator="\n")
+    writer.writeheader()
+    writer.writerows(as_records(rows))
+    return out.getvalue()
+
+
+# ------------------------------------------------------------------------------------ Graph 4
+
+CURVE_SPINS = (-16.0, 16.0, 0.25)
+# Model curves in colours the measurements (red topspin, blue backspin) do not use; green first,
+# as the essay drew its theory.
+CURVE_COLOURS = ("tab:green", "tab:orange", "tab:purple", "tab:brown", "tab:gray", "tab:olive")
+CURVE_STYLES = ("-", "--", "-.", ":")
+SENSES = (("topspin", "tab:red", lambda hz: hz > 0), ("backspin", "tab:blue", lambda hz: hz < 0),
+          ("no spin", "black", lambda hz: hz == 0))
+
+
+def plot_graph4(path, session: Session, rows: list[SettingSummary], shots: list[Shot], curves: list) -> Path:
+    """The essay's Graph 4 for a session: every shot (faint), each setting's mean with its
+    (max - min)/2 error bars (red topspin, blue backspin), and one curve per model choice."""
+    import numpy as np
+    from spinrig.sim.plots import PlottingUnavailable
+    try:
+        import matplotlib
+    except ImportError:
+        raise PlottingUnavailable("plotting needs matplotlib: pip install 'spinrig[plot]'") from None
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    start, stop, step = CURVE_SPINS
+    spins = np.arange(start, stop + step / 2, step)
+    fig, ax = plt.subplots(figsize=(10, 6), layout="constrained")
+    for i, (label, sim_options) in enumerate(curves):
+        distances = model_distances(spins, sim_options)
+        gaps = np.nonzero(np.abs(np.diff(distances)) > 0.5)[0] + 1    # the essay program's jump: no line across
+        ax.plot(np.insert(spins, gaps, np.nan), np.insert(distances, gaps, np.nan), CURVE_STYLES[i % len(CURVE_STYLES)],
+                color=CURVE_COLOURS[i % len(CURVE_COLOURS)], lw=2, label=label)
+    for sense, color, belongs in SENSES:
+        picked = [r for r in rows if belongs(r.setting_hz)]
+        if not picked:
+            continue
+        ax.plot([s.spin_hz for s in shots if belongs(s.setting_hz)],
+                [s.distance_m for s in shots if belongs(s.setting_hz)], ".", color=color, alpha=0.35, ms=6)
+        ax.errorbar([r.spin_hz for r in picked], [r.distance_m for r in picked],
+                    xerr=[r.spin_unc_hz for r in picked], yerr=[r.distance_unc_m for r in picked],
+                    fmt="o", color=color, ms=7, capsize=4, label=f"measured mean ± (max-min)/2, {sense}")
+    ax.axvline(0, color="0.6", lw=0.8)
+    ax.set_xlim(start - 0.5, stop + 0.5)
+    ax.set_xlabel("spin (Hz)   negative = backspin, positive = topspin")
+    ax.set_ylabel("distance to the second bounce (m)")
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=9, loc="best")
+    ax.set_title(f"Session {session.name}: {len(shots)} shots at {len(rows)} settings (small dots: single shots)")
+    fig.savefig(path, dpi=130)
+    plt.close(fig)
+    return Path(path)

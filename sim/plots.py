@@ -1,0 +1,90 @@
+"""PNG plots (matplotlib, the `plot` extra): a trajectory, and the essay's Graph 4 with model curves."""
+from spinrig.sim.params import sense
+
+
+class PlottingUnavailable(RuntimeError):
+    """matplotlib is not installed."""
+
+
+def _pyplot():
+    try:
+        import matplotlib
+    except ImportError:
+        raise PlottingUnavailable("plotting needs matplotlib: pip install 'spinrig[plot]'") from None
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    return plt
+
+
+def plot_trajectory(results, path, title=None):
+    """Side view of each flight (m, true aspect ratio) with both bounces marked; writes `path`."""
+    from spinrig.sim.picture import with_trajectory
+    plt = _pyplot()
+    results = [with_trajectory(r) for r in (results if isinstance(results, (list, tuple)) else [results])]
+    fig, ax = plt.subplots(figsize=(10, 4), layout="constrained")
+    ax.axhline(0, color="0.35", lw=2)
+    for r in results:
+        radius = r.params["radius"]
+        line, = ax.plot(r.trajectory.x, r.trajectory.y, lw=2,
+                        label=f"{r.spin_hz:+g} Hz ({sense(r.spin_hz)}), {r.model}, profile {r.profile}")
+        ax.plot([0], [r.trajectory.y[0]], "o", color=line.get_color(), ms=8)
+        for name, x in (("1st bounce", r.first_bounce_m), ("2nd bounce", r.distance_m)):
+            ax.plot([x], [radius], "v", color=line.get_color(), ms=9)
+            ax.annotate(f"{name} {x:.3f} m", (x, 0), xytext=(0, -16 * (1 + results.index(r))),
+                        textcoords="offset points", ha="center", va="top", fontsize=10, color=line.get_color())
+    ax.set_xlabel("horizontal distance from the launch point (m)")
+    ax.set_ylabel("height of the ball's centre (m)")
+    ax.set_aspect("equal")
+    top = max(max(r.trajectory.y) for r in results)
+    ax.set_ylim(-0.12 - 0.1 * len(results), top * 1.35)
+    ax.set_xlim(-0.1, max(r.distance_m for r in results) * 1.13)
+    ax.grid(alpha=0.3)
+    ax.legend(loc="upper right", fontsize=9)
+    ax.set_title(title or "Predicted flight to the second bounce")
+    fig.savefig(path, dpi=130)
+    plt.close(fig)
+    return path
+
+
+def plot_graph4(curves, path, measured=None, title=None):
+    """Distance to the second bounce vs spin (the essay's Graph 4).
+
+    curves: {label: (spins, distances)}; a jump larger than 0.5 m is drawn as a gap.
+    measured: Table 4 rows (spin_hz, spin_unc_hz, distance_m, distance_unc_m) drawn with error bars,
+    red for topspin and blue for backspin as in the essay.
+    """
+    import numpy as np
+    plt = _pyplot()
+    fig, ax = plt.subplots(figsize=(10, 6), layout="constrained")
+    styles = ["-", "--", "-.", ":"]
+    window = None
+    if measured:       # keep the measurements readable; curves beyond them are marked off scale
+        window = (min(m.distance_m - m.distance_unc_m for m in measured) - 0.4,
+                  max(m.distance_m + m.distance_unc_m for m in measured) + 0.5)
+    for i, (label, (spins, distances)) in enumerate(curves.items()):
+        spins, distances = np.asarray(spins, float), np.asarray(distances, float)
+        if window and (distances.min() < window[0] or distances.max() > window[1]):
+            label += f" (off scale: up to {distances.max():.1f} m)" if distances.max() > window[1] else \
+                f" (off scale: down to {distances.min():.1f} m)"
+        jumps = np.nonzero(np.abs(np.diff(distances)) > 0.5)[0] + 1
+        spins, distances = np.insert(spins, jumps, np.nan), np.insert(distances, jumps, np.nan)
+        ax.plot(spins, distances, styles[i % len(styles)], lw=2, label=label)
+    if window:
+        ax.set_ylim(*window)
+    if measured:
+        for kind, color, rows in (("topspin", "tab:red", [m for m in measured if m.spin_hz > 0]),
+                                   ("backspin", "tab:blue", [m for m in measured if m.spin_hz < 0]),
+                                   ("no spin", "black", [m for m in measured if m.spin_hz == 0])):
+            if rows:
+                ax.errorbar([m.spin_hz for m in rows], [m.distance_m for m in rows],
+                            xerr=[m.spin_unc_hz for m in rows], yerr=[m.distance_unc_m for m in rows],
+                            fmt="o", color=color, ms=7, capsize=4, label=f"measured, {kind} (essay Table 4)")
+    ax.axvline(0, color="0.6", lw=0.8)
+    ax.set_xlabel("spin (Hz)   negative = backspin, positive = topspin")
+    ax.set_ylabel("distance to the second bounce (m)")
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=9, loc="best")
+    ax.set_title(title or "Distance to the second bounce vs spin")
+    fig.savefig(path, dpi=130)
+    plt.close(fig)
+    return path

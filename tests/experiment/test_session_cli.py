@@ -1,0 +1,172 @@
+"""`rig session new/list/show/export/import` and `rig measure`: parsing, output, files, exit codes."""
+import json
+
+import pytest
+
+from spinrig.host.session_db import ShotLog
+
+from experiment_support import one_line_error, rig, rig_json, xdg  # noqa: F401  (fixture)
+
+
+def test_new_plans_every_setting_times_trials_and_show_lists_the_plan(xdg):
+    made = rig_json("--json", "session", "new", "sweep", "--spins", "-12,-9.5,0,9.5,12", "--trials", "3")
+    assert made["shots"] == 15 and made["spins"] == [-12, -9.5, 0, 9.5, 12] and made["order"] == "as-given"
+    shown = rig_json("session", "show", "sweep", "--json")
+    assert [(p["setting_hz"], p["trial"]) for p in shown["plan"][:4]] == [(-12, 1), (-12, 2), (-12, 3), (-9.5, 1)]
+    assert shown["progress"] == {"planned": 15, "measured": 0, "skipped": 0, "pending": 0}
+    text = rig("session", "show", "sweep")
+    assert text.exit_code == 0 and "0 of 15 measured" in text.stdout and "rig session run sweep" in text.stdout
+    listed = rig_json("session", "list", "--json")
+    assert [(r["name"], r["planned"], r["measured"]) for r in listed] == [("sweep", 15, 0)]
+
+
+def test_random_order_stores_its_seed_and_replays_it(xdg):
+    first = rig_json("--json", "session", "new", "a", "--spins", "-7,0,7", "--trials", "2", "--order", "random")
+    assert isinstance(first["seed"], int)
+    rig_json("--json", "session", "new", "b", "--spins", "-7,0,7", "--trials", "2", "--order", "random",
+             "--seed", str(first["seed"]))
+    plans = [[(p["setting_hz"], p["trial"]) for p in rig_json("session", "show", n, "--json")["plan"]] for n in "ab"]
+    assert plans[0] == plans[1]
+    assert sorted(plans[0]) == [(-7, 1), (-7, 2), (0, 1), (0, 2), (7, 1), (7, 2)]
+
+
+@pytest.mark.parametrize("args, fragment", [
+    (["--spins", "-12,abc"], "abc"),
+    (["--spins", "-12,99"], "between -16 and 16"),
+    (["--spins", "-12,,4"], "separated by commas"),
+    (["--spins", "4,4"], "twice"),
+    (["--spins", "4", "--trials", "0"], "--trials"),
+    (["--spins", "4", "--order", "shuffled"], "--order"),
+])
+def test_new_refuses_bad_plans_with_one_line_and_exit_2(xdg, args, fragment):
+    line = one_line_error(rig("session", "new", "bad", *args), 2)
+    assert fragment in line and "rig session new" in line
+
+
+def test_bad_names_and_duplicate_or_unknown_sessions_exit_2(xdg):
+    assert "not a session name" in one_line_error(rig("session", "new", "no/slash", "--spins", "4"), 2)
+    rig_json("--json", "session", "new", "dup", "--spins", "4")
+    assert "already exists" in one_line_error(rig("session", "new", "dup", "--spins", "5"), 2)
+    assert "known: dup" in one_line_error(rig("session", "show", "other"), 2)
+    assert "FILE" in one_line_error(rig("session", "import"), 2)
+
+
+def _measured_session(name="m"):
+    rig_json("--json", "session", "new", name, "--spins", "-10,10", "--trials", "2")
+    with ShotLog() as log:
+        s = log.session(name)
+        for slot, spin, dist in zip(log.plan(s), (-10.1, -9.9, 10.0, 9.8), (3.49, 3.51, 3.02, 3.06)):
+            shot = log.record_firing(s, slot, target_hz=slot.setting_hz, motor_a_hz=spin, motor_b_hz=spin,
+                                     valve_ms=0, device_shot=slot.position + 1, predicted_m=3.2)
+            log.record_measurement(shot, distance_m=dist, spin_hz=spin, spin_source="motors", entry=f"{dist}")
+        log.record_skip(s, log.plan(s)[0], note="extra record kept for the audit trail")
+
+
+def test_export_json_then_import_reproduces_every_record(xdg, tmp_path):
+    _measured_session()
+    exported = rig("session", "export", "m", "--json")
+    path = tmp_path / "m.json"
+    path.write_text(exported.stdout)
+    again = rig("session", "import", str(path), "--name", "m2")
+    assert again.exit_code == 0, again.stderr
+    original, copy = json.loads(exported.stdout), rig_json("session", "export", "m2", "--json")
+    assert copy["session"] == {**original["session"], "name": "m2"}
+    assert copy["plan"] == original["plan"] and copy["shots"] == original["shots"]
+    assert len(copy["shots"]) == 5
+    assert "already exists" in one_line_error(rig("session", "import", str(path)), 2)
+
+
+def test_export_csv_then_import_keeps_the_measurements(xdg, tmp_path):
+    _measured_session()
+    out = tmp_path / "m.csv"
+    assert rig("session", "export", "m", "--csv", str(out)).exit_code == 0
+    assert out.read_text().splitlines()[0].startswith("session,position,setting_hz,trial,status")
+    imported = rig("session", "import", str(out), "--name", "fromcsv")
+    assert imported.exit_code == 0, imported.stderr
+    shots = rig_json("session", "export", "fromcsv", "--json")["shots"]
+    assert [(s["setting_hz"], s["trial"], s["status"], s["spin_hz"], s["distance_m"]) for s in shots] == [
+        (-10, 1, "ok", -10.1, 3.49), (-10, 2, "ok", -9.9, 3.51), (10, 1, "ok", 10.0, 3.02), (10, 2, "ok", 9.8, 3.06),
+        (-10, 1, "skipped", None, None)]
+
+
+@pytest.mark.parametrize("row, fragment", [
+    ("4,1,abc", "distance_m = 'abc' is not a number"),
+    ("4,1,-3.2", "not a distance"),
+    ("40,1,3.2", "out of range"),
+    ("4,1,", "needs distance_m"),
+])
+def test_import_refuses_bad_rows_naming_the_line_and_stores_nothing(xdg, tmp_path, row, fragment):
+    path = tmp_path / "bad.csv"
+    path.write_text(f"setting_hz,trial,distance_m\n4,2,3.1\n{row}\n")
+    line = one_line_error(rig("session", "import", str(path)), 2)
+    assert fragment in line and "line 3" in line
+    assert rig_json("session", "list", "--json") == []
+
+
+def test_import_refuses_files_that_are_not_sessions(xdg, tmp_path):
+    path = tmp_path / "x.json"
+    path.write_text('{"hello": 1}')
+    assert "not a spinrig-session document" in one_line_error(rig("session", "import", str(path)), 2)
+    path.write_text('{"format": "spinrig-session", "schema": 99}')
+    assert "newer spinrig" in one_line_error(rig("session", "import", str(path)), 2)
+
+
+def test_a_corrupt_log_gives_one_line_and_exit_2_and_stays(xdg):
+    db = xdg["data"] / "spinrig" / "shots.sqlite3"
+    db.parent.mkdir(parents=True)
+    db.write_bytes(b"\x00garbage" * 500)
+    line = one_line_error(rig("session", "list"), 2)
+    assert str(db) in line and "untouched" in line
+    assert db.read_bytes() == b"\x00garbage" * 500
+
+
+def test_db_option_and_env_choose_the_log_file(xdg, tmp_path, monkeypatch):
+    other = tmp_path / "elsewhere.sqlite3"
+    rig_json("--json", "session", "new", "here", "--spins", "4", "--db", str(other))
+    assert other.exists() and rig_json("session", "list", "--json") == []
+    monkeypatch.setenv("RIG_DB", str(other))
+    assert [r["name"] for r in rig_json("session", "list", "--json")] == ["here"]
+
+
+@pytest.mark.parametrize("args, expected", [
+    (["--frames", "24"], 10.0),
+    (["--frames", "6", "--per", "quarter"], 10.0),
+    (["--frames", "28"], 240 / 28),
+    (["--frames", "14", "--per", "quarter", "--backspin"], -240 / 56),
+    (["--frames", "12", "--fps", "120"], 10.0),
+])
+def test_measure_spin_is_fps_over_frames(xdg, args, expected):
+    assert rig_json("--json", "measure", "spin", *args)["spin_hz"] == pytest.approx(expected)
+
+
+def test_measure_spin_reproduces_the_essays_video_spins(xdg):
+    text = [rig("measure", "spin", "--frames", n, "--per", "quarter").stdout.split()[0] for n in (14, 16, 9, 8, 7)]
+    assert text == ["4.29", "3.75", "6.67", "7.50", "8.57"]
+
+
+def test_measure_distance_scales_pixels_by_the_ruler(xdg):
+    assert rig_json("--json", "measure", "distance", "--pixels", "1490", "--ruler-pixels", "45")["distance_m"] \
+        == pytest.approx(3.3111, abs=1e-4)
+    assert rig_json("--json", "measure", "distance", "--pixels", "1490", "--ruler-pixels", "90",
+                    "--ruler-m", "0.2")["distance_m"] == pytest.approx(3.3111, abs=1e-4)
+    assert "--ruler-pixels" in one_line_error(rig("measure", "distance", "--pixels", "9", "--ruler-pixels", "0"), 2)
+    assert "--frames" in one_line_error(rig("measure", "spin", "--frames", "-3"), 2)
+
+
+def test_a_second_run_of_the_same_session_is_refused_while_one_holds_it(xdg):
+    from spinrig.host.campaign import run_lock
+    from spinrig.host.session_db import default_db_path
+    rig_json("--json", "session", "new", "busy", "--spins", "4")
+    with run_lock(default_db_path(), "busy"):
+        line = one_line_error(rig("--port", "loop://", "session", "run", "busy"), 2)
+    assert "being run by another process" in line
+
+
+def test_an_inconsistent_document_is_refused_whole(xdg, tmp_path):
+    _measured_session()
+    doc = rig_json("session", "export", "m", "--json")
+    doc["shots"][2]["setting_hz"] = 4.0          # a shot at a setting the plan does not have
+    path = tmp_path / "broken.json"
+    path.write_text(json.dumps(doc))
+    assert "not in the plan" in one_line_error(rig("session", "import", path, "--name", "copy"), 2)
+    assert [r["name"] for r in rig_json("session", "list", "--json")] == ["m"]

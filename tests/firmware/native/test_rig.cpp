@@ -1,0 +1,235 @@
+// Native tests of the rig's behaviour on simulated motors: spin-up, READY, ARM/FIRE, lease, faults.
+#include <math.h>
+#include <stdlib.h>
+
+#include "check.h"
+#include "config_store.h"
+#include "fw_defaults.h"
+#include "native_hal.h"
+#include "sim_rig.h"
+
+static bool is_nak(const Frame &f, const char *request, int code) {
+  return f.name == "NAK" && f.request == request && f.fields.size() == 1 && f.fields[0] == code;
+}
+
+static bool set(SimRig &rig, int key, int32_t value) { return rig.request("CFG_SET", {key, value}).name == "ACK"; }
+
+static bool ready_at(SimRig &rig, int32_t mhz) {
+  return rig.request("SPIN", {mhz}).name == "ACK" && rig.run_until_state(PROTO_STATE_READY, 3000);
+}
+
+TEST(spin_up_reaches_ready_with_both_motors_in_tolerance) {
+  SimRig rig;
+  rig.plant[1].no_load_hz = 25.0 * 0.97;  // B weaker: the feed-forward alone is 3 % off
+  uint64_t start = rig.now_us;
+  CHECK(ready_at(rig, 10000));
+  CHECK(rig.now_us - start < 1200000);
+  CHECK_EQ(rig.last_event("STATE").fields[2], PROTO_REASON_IN_TOLERANCE);
+  rig.run_ms(2000);
+  std::vector<int32_t> s = rig.status();
+  CHECK_EQ(s[PROTO_REC_STATUS_STATE], PROTO_STATE_READY);
+  CHECK(labs(s[PROTO_REC_STATUS_MEAS_A_MHZ] - 10000) <= 50);  // 0.5 %
+  CHECK(labs(s[PROTO_REC_STATUS_MEAS_B_MHZ] - 10000) <= 50);
+  CHECK(fabs(rig.plant[0].speed_hz - 10.0) < 0.05);
+  CHECK(fabs(rig.plant[1].speed_hz + 10.0) < 0.05);  // B is mounted mirrored (invert_b = 1)
+  CHECK(s[PROTO_REC_STATUS_FLAGS] & PROTO_FLAG_ENCODERS);
+}
+
+TEST(backspin_turns_each_motor_the_other_way) {
+  SimRig rig;
+  CHECK(ready_at(rig, -16000));
+  std::vector<int32_t> s = rig.status();
+  CHECK(s[PROTO_REC_STATUS_DUTY_A_PM] < 0 && s[PROTO_REC_STATUS_DUTY_B_PM] > 0);
+  CHECK(labs(s[PROTO_REC_STATUS_MEAS_A_MHZ] + 16000) <= 320);
+  CHECK(rig.plant[0].speed_hz < -15.5 && rig.plant[1].speed_hz > 15.5);
+}
+
+TEST(direction_changes_pass_through_zero_duty) {
+  SimRig rig;
+  CHECK(ready_at(rig, 10000));
+  CHECK(ready_at(rig, -10000));
+  for (int m = 0; m < 2; m++) {
+    const std::vector<int32_t> &log = board.duty_log[m];
+    bool reversed = false;
+    for (size_t i = 1; i < log.size(); i++) {
+      CHECK(!((log[i - 1] > 0 && log[i] < 0) || (log[i - 1] < 0 && log[i] > 0)));
+      reversed = reversed || (log[i - 1] == 0 && log[i] != 0 && i > 2);
+    }
+    CHECK(reversed);
+  }
+}
+
+TEST(open_loop_is_ready_after_settle_ms_and_flagged) {
+  SimRig rig;
+  CHECK(set(rig, PROTO_CFG_ENC_PPR, 0));
+  rig.ppr = 0;
+  uint64_t start = rig.now_us;
+  CHECK(ready_at(rig, 10000));
+  CHECK(rig.now_us - start >= PROTO_CFG_SETTLE_MS_DEFAULT * 1000ull);
+  CHECK_EQ(rig.last_event("STATE").fields[2], PROTO_REASON_SETTLED);
+  std::vector<int32_t> s = rig.status();
+  CHECK(s[PROTO_REC_STATUS_FLAGS] & PROTO_FLAG_OPEN_LOOP);
+  CHECK(labs(s[PROTO_REC_STATUS_MEAS_A_MHZ] - 10000) <= 20);  // the model's estimate
+  CHECK(fabs(rig.plant[0].speed_hz - 10.0) < 0.1);  // the feed-forward matches motor A
+  CHECK_EQ(rig.request("HELLO").fields[PROTO_REC_HELLO_CAPS], 0);
+}
+
+TEST(drift_leaves_ready_and_disarms) {
+  SimRig rig;
+  CHECK(ready_at(rig, 10000));
+  CHECK(rig.request("ARM").name == "ACK");
+  rig.plant[0].supply = 0.5;  // the supply sags: 10 Hz is out of reach
+  CHECK(rig.run_until_state(PROTO_STATE_SPINUP, 500));
+  CHECK_EQ(rig.last_event("STATE").fields[2], PROTO_REASON_DRIFT);
+  CHECK(!(rig.status()[PROTO_REC_STATUS_FLAGS] & PROTO_FLAG_ARMED));
+  CHECK(is_nak(rig.request("FIRE"), "FIRE", PROTO_ERR_NOT_READY));
+}
+
+TEST(arm_and_fire_are_refused_unless_ready_and_armed) {
+  SimRig rig;
+  CHECK(is_nak(rig.request("ARM"), "ARM", PROTO_ERR_NOT_READY));
+  CHECK(is_nak(rig.request("FIRE"), "FIRE", PROTO_ERR_NOT_READY));
+  rig.request("SPIN", {10000});
+  CHECK(is_nak(rig.request("ARM"), "ARM", PROTO_ERR_NOT_READY));
+  CHECK(rig.run_until_state(PROTO_STATE_READY, 3000));
+  CHECK(is_nak(rig.request("FIRE"), "FIRE", PROTO_ERR_NOT_ARMED));
+  CHECK(set(rig, PROTO_CFG_ARM_MS, 500) == false);  // the motors run: config is locked
+  Frame arm = rig.request("ARM");
+  CHECK(arm.name == "ACK" && arm.fields[0] == PROTO_CFG_ARM_MS_DEFAULT);
+  CHECK(rig.run_until_state(PROTO_STATE_READY, PROTO_CFG_ARM_MS_DEFAULT + 50));
+  CHECK_EQ(rig.last_event("STATE").fields[2], PROTO_REASON_ARM_EXPIRED);
+  CHECK(is_nak(rig.request("FIRE"), "FIRE", PROTO_ERR_NOT_ARMED));
+}
+
+TEST(fire_pulses_the_valve_for_valve_ms_and_reports_the_shot) {
+  SimRig rig;
+  CHECK(set(rig, PROTO_CFG_VALVE_PIN, 8));
+  CHECK(set(rig, PROTO_CFG_VALVE_MS, 150));
+  CHECK(ready_at(rig, 10000));
+  rig.request("ARM");
+  rig.take();
+  rig.feed(rig.encode("FIRE", {}));
+  CHECK(board.valve_open);
+  std::vector<Frame> f = rig.take();
+  CHECK_EQ(f.size(), 3);
+  CHECK(f[0].name == "ACK" && f[0].fields[0] == 1 && f[0].fields[1] == 150);
+  CHECK(f[1].name == "STATE" && f[1].fields[0] == PROTO_STATE_FIRE);
+  CHECK(f[2].name == "SHOT" && f[2].fields[0] == 1 && f[2].fields[1] == 10000);
+  CHECK(labs(f[2].fields[2] - 10000) <= 200 && labs(f[2].fields[3] - 10000) <= 200);
+  int open_ms = 0;
+  while (board.valve_open && open_ms < 1000) {
+    rig.run_ms(1);
+    open_ms++;
+  }
+  CHECK(open_ms >= 150 && open_ms <= 152);
+  CHECK_EQ(rig.last_event("STATE").fields[0], PROTO_STATE_READY);
+  CHECK_EQ(rig.last_event("STATE").fields[2], PROTO_REASON_SHOT_DONE);
+}
+
+TEST(fire_without_a_valve_tells_the_operator_to_open_it) {
+  SimRig rig;
+  CHECK(ready_at(rig, 4000));
+  rig.request("ARM");
+  Frame fire = rig.request("FIRE");
+  CHECK(fire.name == "ACK" && fire.fields[1] == 0);
+  CHECK_EQ(rig.last_event("SHOT").fields[4], 0);
+  CHECK(!board.valve_open);
+  CHECK(!rig.run_until_state(PROTO_STATE_READY, RIG_MANUAL_FIRE_MS - 20));
+  CHECK(rig.run_until_state(PROTO_STATE_READY, 40));
+}
+
+TEST(lease_expiry_stops_the_motors) {
+  SimRig rig;
+  rig.keepalive = false;
+  std::string spin = rig.encode("SPIN", {10000});
+  rig.feed(spin);
+  uint64_t last_frame = rig.now_us;
+  rig.run_ms(PROTO_CFG_LEASE_MS_DEFAULT - 10);
+  CHECK(board.duty_ppm[0] > 0);
+  while (board.duty_ppm[0] != 0 && rig.now_us - last_frame < 2000000) rig.run_ms(1);
+  uint64_t stopped_ms = (rig.now_us - last_frame) / 1000;
+  CHECK(stopped_ms >= PROTO_CFG_LEASE_MS_DEFAULT && stopped_ms <= PROTO_CFG_LEASE_MS_DEFAULT + 2);
+  CHECK_EQ(board.duty_ppm[1], 0);
+  Frame state = rig.last_event("STATE");
+  CHECK(state.fields[0] == PROTO_STATE_IDLE && state.fields[2] == PROTO_REASON_LEASE_EXPIRED);
+  rig.feed(spin);  // a host back from the dead resends its old frame: a new request, run again
+  rig.run_ms(10);
+  CHECK(board.duty_ppm[0] > 0);
+  CHECK_EQ(rig.request("COUNTERS").fields[PROTO_REPLY_COUNTERS_LEASE_EXPIRIES], 1);
+}
+
+TEST(lost_encoder_latches_until_clear) {
+  SimRig rig;
+  CHECK(ready_at(rig, 10000));
+  rig.plant[0].encoder_unplugged = true;
+  CHECK(rig.run_until_state(PROTO_STATE_FAULT, PROTO_CFG_STALL_MS_DEFAULT + 50));
+  Frame fault = rig.last_event("FAULT");
+  CHECK_EQ(fault.fields[0], PROTO_FAULT_ENCODER_A);
+  CHECK_EQ(fault.fields[1], 0);
+  CHECK(board.duty_ppm[0] == 0 && board.duty_ppm[1] == 0);
+  CHECK(is_nak(rig.request("SPIN", {10000}), "SPIN", PROTO_ERR_FAULT_LATCHED));
+  rig.run_ms(1000);
+  CHECK_EQ(rig.status()[PROTO_REC_STATUS_STATE], PROTO_STATE_FAULT);
+  Frame clear = rig.request("CLEAR");
+  CHECK(clear.name == "ACK" && clear.fields[0] == PROTO_STATE_FAULT && clear.fields[1] == PROTO_FAULT_ENCODER_A);
+  CHECK_EQ(rig.last_event("STATE").fields[2], PROTO_REASON_CLEARED);
+  rig.plant[0].encoder_unplugged = false;
+  CHECK(ready_at(rig, 10000));
+}
+
+TEST(shaft_that_never_turns_is_a_stall) {
+  SimRig rig;
+  rig.plant[1].locked = true;
+  rig.request("SPIN", {10000});
+  CHECK(rig.run_until_state(PROTO_STATE_FAULT, PROTO_CFG_STALL_MS_DEFAULT + 200));
+  Frame fault = rig.last_event("FAULT");
+  CHECK_EQ(fault.fields[0], PROTO_FAULT_STALL_B);
+  CHECK_EQ(fault.fields[1], 1);
+  CHECK(labs(fault.fields[2]) > 300);  // the duty it was driven at (permille, B's own frame)
+}
+
+TEST(overspeed_latches) {
+  SimRig rig;
+  CHECK(set(rig, PROTO_CFG_MAX_MHZ, 5000));
+  CHECK(is_nak(rig.request("SPIN", {6000}), "SPIN", PROTO_ERR_OUT_OF_RANGE));
+  CHECK(rig.request("MOTOR", {0, 400}).name == "ACK");
+  CHECK_EQ(rig.last_event("STATE").fields[0], PROTO_STATE_MANUAL);
+  CHECK(rig.run_until_state(PROTO_STATE_FAULT, 3000));
+  Frame fault = rig.last_event("FAULT");
+  CHECK_EQ(fault.fields[0], PROTO_FAULT_OVERSPEED_A);
+  CHECK(fault.fields[2] > 5000 && fault.fields[2] < 6000);
+}
+
+TEST(spin_up_timeout_latches_when_the_target_is_out_of_reach) {
+  SimRig rig;
+  CHECK(set(rig, PROTO_CFG_SPINUP_TIMEOUT_MS, 1500));
+  rig.plant[0].supply = rig.plant[1].supply = 0.5;  // at most ~12 Hz
+  uint64_t start = rig.now_us;
+  rig.request("SPIN", {16000});
+  CHECK(rig.run_until_state(PROTO_STATE_FAULT, 2000));
+  CHECK(rig.now_us - start >= 1500000);
+  Frame fault = rig.last_event("FAULT");
+  CHECK_EQ(fault.fields[0], PROTO_FAULT_SPINUP_TIMEOUT);
+  CHECK_EQ(fault.fields[1], -1);
+  CHECK(fault.fields[2] > 3000);
+}
+
+TEST(stop_ramps_down_and_manual_duty_ramps_up) {
+  SimRig rig;
+  CHECK(ready_at(rig, 10000));
+  size_t before = board.duty_log[0].size();
+  Frame stop = rig.request("STOP");
+  CHECK(stop.name == "ACK" && stop.fields[0] == PROTO_STATE_IDLE);
+  rig.run_ms(300);
+  const std::vector<int32_t> &log = board.duty_log[0];
+  CHECK(log.back() == 0);
+  int intermediate = 0;
+  for (size_t i = before; i < log.size(); i++) intermediate += log[i] > 0 && log[i] < 400000;
+  CHECK(intermediate >= 5);  // slew-limited, not cut
+  CHECK(rig.request("MOTOR", {1, -300}).name == "ACK");
+  rig.run_ms(20);
+  CHECK(board.duty_ppm[1] < 0 && board.duty_ppm[1] > -300000);
+  rig.run_ms(200);
+  CHECK_EQ(board.duty_ppm[1], -300000);
+  CHECK_EQ(board.duty_ppm[0], 0);
+}

@@ -1,0 +1,227 @@
+"""The `rig` command line without a rig: help, parsing, validation, one-line errors and exit codes."""
+import json
+
+import click
+import pytest
+
+from spinrig.host import errors
+from spinrig.host.cli import COMMANDS, cli, main
+
+from host_support import ScriptedRig, usb_port
+
+
+def one_line(text):
+    lines = [line for line in text.splitlines() if line.strip()]
+    assert len(lines) == 1, f"expected one line, got:\n{text}"
+    return lines[0]
+
+
+@pytest.fixture
+def scripted():
+    made = []
+
+    def make(**kwargs):
+        peer = ScriptedRig(**kwargs)
+        made.append(peer)
+        return peer
+    yield make
+    for peer in made:
+        peer.close()
+
+
+def _all_command_paths():
+    ctx = click.Context(cli)
+    for name in sorted(COMMANDS):
+        command = cli.get_command(ctx, name)
+        yield (name,)
+        if isinstance(command, click.Group):
+            for sub in command.list_commands(ctx):
+                yield (name, sub)
+
+
+def test_rig_help_lists_every_command_and_the_exit_codes(rig):
+    result = rig("--help")
+    assert result.exit_code == 0
+    listed = result.stdout.split("Commands:")[1]
+    for name in COMMANDS:
+        assert f"  {name} " in listed, name
+    assert "unavailable" not in listed
+    assert "3 not READY in time" in result.stdout and "5 device fault" in result.stdout
+
+
+@pytest.mark.parametrize("path", list(_all_command_paths()), ids=" ".join)
+def test_every_command_has_help_with_examples(rig, path):
+    result = rig(*path, "--help")
+    assert result.exit_code == 0, result.output
+    assert "Examples:" in result.stdout
+
+
+def test_main_returns_the_exit_code_instead_of_exiting(capsys):
+    assert main(["spin", "abc"]) == errors.USAGE
+    assert main(["--version"]) == errors.OK
+    assert "protocol 1." in capsys.readouterr().out
+
+
+@pytest.mark.parametrize("args,fragment", [
+    (["spin", "abc"], "spin must be a number"),
+    (["spin", "99"], "between -16 and 16 Hz"),
+    (["spin", "-17"], "between -16 and 16 Hz"),
+    (["spin", "10", "--set", "mu"], "expected NAME=VALUE"),
+    (["spin", "10", "--set", "nope=1"], "nope"),
+    (["spin", "10", "--set", "mu=abc"], "not a number"),
+    (["spin", "10", "--profile", "nosuch"], "nosuch"),
+    (["spin", "10", "--hold", "5"], "--hold needs --until-ready"),
+    (["spin", "10", "--until-ready", "--timeout", "soon"], "not a duration"),
+    (["--port", "foo://x", "status"], "unknown URL scheme 'foo'"),
+    (["--port", "", "status"], "empty port"),
+    (["--baud", "12", "status"], "not a standard rate"),
+    (["--port", "emu://?bogus=1", "status"], "option 'bogus' unknown; valid options: ppr"),
+    (["--port", "emu://?ppr=lots", "status"], "ppr='lots' is invalid"),
+    (["config", "set", "kp", "99999"], "kp must be within 0..2000"),
+    (["config", "set", "kp", "fast"], "not an integer"),
+    (["config", "get", "lease"], "did you mean lease_ms"),
+    (["tune", "--levels", "5"], "at least two levels"),
+    (["nosuchcommand"], "No such command"),
+])
+def test_bad_input_exits_2_with_one_line_naming_the_fix(rig, args, fragment):
+    result = rig(*args)
+    assert result.exit_code == errors.USAGE, result.output
+    line = one_line(result.stderr)
+    assert line.startswith("rig")
+    assert fragment in line
+    assert "Traceback" not in result.output
+
+
+def test_a_device_path_that_does_not_exist_is_unreachable(rig):
+    result = rig("--port", "/dev/ttyNOSUCH0", "status")
+    assert result.exit_code == errors.UNREACHABLE
+    assert "cannot open /dev/ttyNOSUCH0" in one_line(result.stderr)
+
+
+def test_rig_port_environment_variable_is_the_default_port(rig):
+    result = rig("status", env={"RIG_PORT": "/dev/ttyNOSUCH1"})
+    assert result.exit_code == errors.UNREACHABLE
+    assert "/dev/ttyNOSUCH1" in one_line(result.stderr)
+
+
+def test_two_candidate_ports_exit_2_listing_both(rig, fake_ports):
+    fake_ports(usb_port("/dev/ttyACM0", 0x2341, 0x0043, "Arduino Uno"), usb_port("/dev/ttyUSB0", 0x1A86, 0x7523))
+    result = rig("status")
+    assert result.exit_code == errors.USAGE
+    line = one_line(result.stderr)
+    assert "2 possible rigs found" in line and "/dev/ttyACM0" in line and "/dev/ttyUSB0" in line
+
+
+def test_no_candidate_port_exits_2_saying_what_was_found(rig, fake_ports):
+    fake_ports(usb_port("/dev/ttyS0"))
+    result = rig("spin", "10", "--until-ready")
+    assert result.exit_code == errors.USAGE
+    line = one_line(result.stderr)
+    assert "no rig found" in line and "/dev/ttyS0" in line and "--port" in line
+
+
+def test_protocol_major_mismatch_exits_4_with_the_fix(rig, scripted):
+    peer = scripted(proto_major=9)
+    result = rig("--port", peer.port, "status")
+    assert result.exit_code == errors.UNREACHABLE
+    assert one_line(result.stderr) == ("rig: firmware speaks protocol 9.x, this host needs 1.x: run `rig flash`")
+    assert "STATUS" not in peer.received, "nothing but HELLO goes to an incompatible firmware"
+
+
+def test_json_works_after_the_command_too(rig, scripted):
+    peer = scripted()
+    before, after = rig("--json", "--port", peer.port, "status"), rig("--port", peer.port, "status", "--json")
+    assert before.exit_code == after.exit_code == 0
+    assert json.loads(before.stdout)["state"] == json.loads(after.stdout)["state"] == "IDLE"
+
+
+def test_version_with_a_port_reports_the_firmware(rig, scripted):
+    peer = scripted()
+    result = rig("--json", "--port", peer.port, "--version")
+    assert result.exit_code == 0
+    doc = json.loads(result.stdout)
+    assert doc["device"]["firmware"] == "1.0.0"
+    assert doc["device"]["compatibility"] == "matches this host"
+
+
+def test_no_hello_reply_exits_4(rig, scripted):
+    peer = scripted(replies={"HELLO": lambda message: None})
+    result = rig("--port", peer.port, "status")
+    assert result.exit_code == errors.UNREACHABLE
+    assert "no HELLO from a rig on" in one_line(result.stderr)
+
+
+@pytest.mark.parametrize("args", [["status"], ["spin", "5", "--until-ready"]])
+def test_latched_device_fault_exits_5_naming_it(rig, scripted, args):
+    peer = scripted(status={"state": 6, "faults": 1 << 2})      # FAULT, STALL_A
+    result = rig("--port", peer.port, *args)
+    assert result.exit_code == errors.DEVICE_FAULT
+    line = one_line(result.stderr)
+    assert "fault latched: STALL_A (Motor A " in line and "rig clear" in line
+    assert "SPIN" not in peer.received, "a faulted rig is never told to spin"
+
+
+def test_estop_latched_exits_5(rig, scripted):
+    peer = scripted(status={"state": 7})
+    result = rig("--port", peer.port, "spin", "5", "--until-ready")
+    assert result.exit_code == errors.DEVICE_FAULT
+    assert "emergency stop latched" in one_line(result.stderr)
+
+
+def test_nak_is_shown_by_its_spec_name(rig, scripted):
+    from spinrig import protocol
+    peer = scripted(replies={"CFG_SET": lambda m: protocol.nak("CFG_SET", m.seq, "WRONG_STATE")})
+    result = rig("--port", peer.port, "config", "set", "kp", "50")
+    assert result.exit_code == errors.USAGE
+    line = one_line(result.stderr)
+    assert "device refused CFG_SET: WRONG_STATE" in line and "rig stop" in line
+
+
+def test_verbose_shows_frames_on_stderr(rig, scripted):
+    peer = scripted()
+    result = rig("-v", "--port", peer.port, "status")
+    assert result.exit_code == 0
+    assert " > $" in result.stderr and ",HELLO*" in result.stderr
+    assert " < $" in result.stderr and ",ACK,STATUS," in result.stderr
+
+
+def test_unexpected_errors_are_one_line_and_traceback_only_with_verbose(rig, scripted):
+    from spinrig import protocol
+    peer = scripted(replies={"COUNTERS": lambda m: protocol.ack("PING", m.seq, uptime_ms=1)})
+    quiet = rig("--port", peer.port, "status")
+    assert quiet.exit_code == errors.UNREACHABLE
+    assert "no reply" in one_line(quiet.stderr)
+    loud = rig("-v", "--port", peer.port, "status")
+    assert loud.exit_code == errors.UNREACHABLE
+    assert "Traceback" in loud.stderr
+
+
+@pytest.mark.parametrize("args,code,fragment", [
+    (["flash", "--port", "/dev/ttyNOSUCH2"], errors.UNREACHABLE, "no device at /dev/ttyNOSUCH2"),
+    (["--port", "emu://", "flash"], errors.USAGE, "nothing to flash"),
+    (["flash", "--port", "socket://localhost:9"], errors.USAGE, "not a URL"),
+    (["flash", "--port", "/dev/null", "--project-dir", "/"], errors.USAGE, "no platformio.ini in /"),
+])
+def test_flash_fails_fast_before_building(rig, args, code, fragment, mocker):
+    build = mocker.patch("subprocess.run")
+    result = rig(*args)
+    assert result.exit_code == code
+    assert fragment in one_line(result.stderr)
+    build.assert_not_called()
+
+
+def test_flash_without_any_uno_plugged_in_exits_2(rig, fake_ports, mocker):
+    build = mocker.patch("subprocess.run")
+    fake_ports(usb_port("/dev/ttyS0"))
+    result = rig("flash")
+    assert result.exit_code == errors.USAGE and "no rig found" in one_line(result.stderr)
+    build.assert_not_called()
+
+
+def test_stop_and_clear_report_what_the_device_said(rig, scripted):
+    from spinrig import protocol
+    peer = scripted(replies={"CLEAR": lambda m: protocol.ack("CLEAR", m.seq, was=7, faults=0)})
+    stopped = rig("--port", peer.port, "stop")
+    assert stopped.exit_code == 0 and stopped.stdout == "motors stopped: IDLE\n"
+    cleared = rig("--port", peer.port, "clear")
+    assert cleared.exit_code == 0 and cleared.stdout == "cleared the emergency stop; the rig is IDLE\n"

@@ -1,0 +1,61 @@
+"""Operator keys: cbreak on a real terminal (restored on every exit), line input from a pipe."""
+import os
+import pty
+import termios
+import time
+
+import pytest
+
+from spinrig.host.keys import ENTER, EOF, KeyReader
+
+
+@pytest.fixture
+def terminal():
+    master, slave = pty.openpty()
+    stream = os.fdopen(slave, "rb", buffering=0)
+    yield master, stream
+    stream.close()
+    os.close(master)
+
+
+def test_single_keys_without_enter_on_a_terminal(terminal):
+    master, stream = terminal
+    with KeyReader(stream) as keys:
+        assert keys.is_tty
+        assert keys.read_key(timeout=0.05) is None
+        os.write(master, b"f")
+        assert keys.read_key(timeout=1) == "f"
+        os.write(master, b"\rS")
+        assert keys.read_key(timeout=1) == ENTER
+        assert keys.read_key(timeout=1) == "s"
+
+
+@pytest.mark.parametrize("escape", [RuntimeError, KeyboardInterrupt])
+def test_terminal_mode_is_restored_however_the_block_ends(terminal, escape):
+    _, stream = terminal
+    before = termios.tcgetattr(stream.fileno())
+    with pytest.raises(escape):
+        with KeyReader(stream):
+            during = termios.tcgetattr(stream.fileno())
+            assert not during[3] & termios.ICANON and not during[3] & termios.ECHO
+            assert during[3] & termios.ISIG, "Ctrl-C must still interrupt (and stop the motors)"
+            raise escape()
+    assert termios.tcgetattr(stream.fileno()) == before
+
+
+def test_flush_forgets_keys_typed_ahead(terminal):
+    master, stream = terminal
+    with KeyReader(stream) as keys:
+        os.write(master, b"y")
+        time.sleep(0.05)            # the key reaches the terminal's input queue
+        keys.flush()
+        assert keys.read_key(timeout=0.1) is None
+
+
+def test_lines_from_a_pipe_are_keys_and_eof_quits():
+    read_end, write_end = os.pipe()
+    os.write(write_end, b"f\n\nyes\n")
+    os.close(write_end)
+    with os.fdopen(read_end, "rb", buffering=0) as stream, KeyReader(stream) as keys:
+        assert not keys.is_tty
+        assert [keys.read_key(timeout=1) for _ in range(4)] == ["f", ENTER, "y", EOF]

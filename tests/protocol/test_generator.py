@@ -1,0 +1,195 @@
+"""The generator: validation of the spec, the schema hash, staleness checks and the C header."""
+import re
+import shutil
+import subprocess
+import sys
+
+import pytest
+
+import spinrig.protocol as P
+from spinrig.protocol import generate, schema
+from protocol_support import ROOT
+
+SPEC_TEXT = schema.SPEC_PATH.read_text(encoding="utf-8")
+HEADER = ROOT / "firmware" / "core" / "protocol_gen.h"
+
+
+def spec_with(tmp_path, *edits):
+    """A copy of the spec with (old, new) text replacements, each required to apply."""
+    text = SPEC_TEXT
+    for old, new in edits:
+        assert old in text, f"test needs {old!r} in spec.toml"
+        text = text.replace(old, new, 1)
+    path = tmp_path / "spec.toml"
+    path.write_text(text, encoding="utf-8")
+    return path
+
+
+def problems(tmp_path, *edits) -> str:
+    with pytest.raises(schema.SpecError) as err:
+        schema.load(spec_with(tmp_path, *edits))
+    return str(err.value)
+
+
+def test_make_protocol_check_passes_on_the_committed_files():
+    out = subprocess.run(["make", "-s", "protocol-check"], cwd=ROOT, capture_output=True, text=True, timeout=120)
+    assert out.returncode == 0, out.stdout + out.stderr
+
+
+def test_check_fails_when_the_spec_changes_without_regenerating(tmp_path):
+    spec = spec_with(tmp_path, ('name = "arm_ms"\nunit = "ms"\nmin = 500\nmax = 30000',
+                                'name = "arm_ms"\nunit = "ms"\nmin = 500\nmax = 20000'))
+    out = subprocess.run([sys.executable, "-m", "spinrig.protocol.generate", "--check", "--spec", str(spec)],
+                         cwd=ROOT, capture_output=True, text=True, timeout=120)
+    assert out.returncode == 1
+    for rel in generate.OUTPUTS:
+        assert f"stale: {rel}" in out.stderr
+    assert "run `make protocol`" in out.stderr
+
+
+def test_a_doc_edit_leaves_the_hash_but_makes_the_document_stale(tmp_path):
+    spec = spec_with(tmp_path, ('doc = "ARM window."', 'doc = "How long FIRE stays allowed after ARM."'))
+    assert schema.load(spec).schema_hash == P.SCHEMA_HASH
+    stale = [rel for rel, _ in generate.stale(spec, ROOT)]
+    assert "protocol/PROTOCOL.md" in stale and "protocol/_tables.py" in stale
+
+
+def test_generation_writes_every_output_and_is_deterministic(tmp_path):
+    first = generate.generate(schema.SPEC_PATH, tmp_path / "a")
+    generate.generate(schema.SPEC_PATH, tmp_path / "b")
+    assert len(first) == len(generate.OUTPUTS)
+    for rel in generate.OUTPUTS:
+        assert (tmp_path / "a" / rel).read_bytes() == (tmp_path / "b" / rel).read_bytes() == (ROOT / rel).read_bytes()
+    assert generate.generate(schema.SPEC_PATH, tmp_path / "a") == []  # nothing rewritten when unchanged
+
+
+@pytest.mark.parametrize("edits, expected", [
+    ([('name = "PING"', 'name = "HELLO"')], "name HELLO is used twice"),
+    ([("code = 2\n", "code = 1\n")], "duplicate value 1"),
+    ([("default = 1000\n", "default = 50000\n")], "config.lease_ms: default 50000 is outside 100..10000"),
+    ([('kind = "enum:reasons"', 'kind = "enum:colours"')], "kind 'enum:colours' is not"),
+    ([("max_frame_bytes = 128", "max_frame_bytes = 96")], "ACK COUNTERS can be 111 bytes long, more than 96"),
+    ([("max = 2147483647, unit = \"ms\"", "max = 4294967295, unit = \"ms\"")], "4294967295 is outside"),
+    ([("default = 20\n", "dfault = 20\n")], "unknown key(s) dfault"),
+    ([('fields = "status"', 'fields = "telemetry"')], "no record named 'telemetry'"),
+    ([("max_fields = 11", "max_fields = 10")], "requests.HELLO.reply: 11 fields, more than max_fields 10"),
+    ([("estop_byte = 0x18", "estop_byte = 0x41")], "must be a control byte"),
+    ([('{ name = "key", kind = "enum:config", doc = "Config key id." },\n  { name = "value", kind = "config_value"',
+       '{ name = "value", kind = "config_value"')], "needs an enum:config field named key before it"),
+    ([('name = "ARM"\ndoc', 'name = "NARGS_PING"\ndoc')], "identifier PROTO_REQ_NARGS_PING would be defined twice"),
+    ([('name = "STOP"\ndoc', 'name = "Stop"\ndoc')], "must match [A-Z][A-Z0-9_]*"),
+    ([('name = "SPIN"\ndoc', 'name = "SPIN"\nsince = 3\ndoc')], "minor 3 is newer than the protocol version"),
+    ([("bit = 6\n", "bit = 31\n")], "31 is outside 0..30"),
+])
+def test_spec_problems_are_reported_by_name(tmp_path, edits, expected):
+    assert expected in problems(tmp_path, *edits)
+
+
+def test_every_problem_is_listed_at_once(tmp_path):
+    text = problems(tmp_path, ("default = 1000\n", "default = 50000\n"), ("max_frame_bytes = 128", "max_frame_bytes = 96"))
+    assert "2 problem(s)" in text and "lease_ms" in text and "COUNTERS" in text
+
+
+def test_generator_exits_2_with_the_problems_on_a_bad_spec(tmp_path):
+    spec = spec_with(tmp_path, ("default = 1000\n", "default = 50000\n"))
+    out = subprocess.run([sys.executable, "-m", "spinrig.protocol.generate", "--spec", str(spec), "--root",
+                          str(tmp_path / "out")], capture_output=True, text=True, timeout=120)
+    assert out.returncode == 2 and "default 50000 is outside" in out.stderr
+    assert not (tmp_path / "out").exists()
+
+
+def test_schema_hash_is_the_crc_of_the_canonical_text_everywhere():
+    spec = schema.load()
+    assert spec.schema_hash == P.crc16(spec.canonical().encode()) == P.SCHEMA_HASH
+    assert re.search(rf"#define PROTO_SCHEMA_HASH\s+0x{P.SCHEMA_HASH:04X}u", HEADER.read_text())
+    assert f"**0x{P.SCHEMA_HASH:04X}**" in (ROOT / "protocol" / "PROTOCOL.md").read_text()
+
+
+def test_schema_hash_follows_the_wire_not_the_docs_or_the_order(tmp_path):
+    base = P.SCHEMA_HASH
+    doc_only = spec_with(tmp_path, ('doc = "Keepalive: renews', 'doc = "Keep-alive: renews'))
+    assert schema.load(doc_only).schema_hash == base
+    (tmp_path / "r").mkdir()
+    ranged = spec_with(tmp_path / "r", ("min = -16000, max = 16000", "min = -20000, max = 20000"))
+    assert schema.load(ranged).schema_hash != base
+    # Moving a request within the file changes PROTO_REQ_* indices, not the wire: same hash.
+    block = SPEC_TEXT[SPEC_TEXT.index('[[requests]]\nname = "PING"'):SPEC_TEXT.index('[[requests]]\nname = "SPIN"')]
+    (tmp_path / "o").mkdir()
+    moved = spec_with(tmp_path / "o", (block, ""), ('# ---------------------------------------------------------------- shared',
+                                                     block + '# ---------------------------------------------------------------- shared'))
+    assert schema.load(moved).requests[-1].name == "PING"
+    assert schema.load(moved).schema_hash == base
+
+
+def _defines():
+    return dict(re.findall(r"^#define (PROTO_\w+)\s+(.+?)\s*(?://.*)?$", HEADER.read_text(), re.M))
+
+
+def test_header_constants_match_the_python_tables():
+    d = _defines()
+    assert (int(d["PROTO_VERSION_MAJOR"]), int(d["PROTO_VERSION_MINOR"])) == P.PROTOCOL_VERSION
+    assert int(d["PROTO_MAX_FRAME_BYTES"]) == P.MAX_FRAME_BYTES and int(d["PROTO_SEQ_MAX"]) == P.SEQ_MAX
+    assert int(d["PROTO_ESTOP_BYTE"], 16) == P.ESTOP_BYTE and d["PROTO_BAUD"] == f"{P.BAUD}UL"
+    for err in P.ERRORS.values():
+        assert int(d[f"PROTO_ERR_{err.name}"]) == err.code
+    for req in P.REQUESTS.values():
+        assert int(d[f"PROTO_REQ_{req.name}"]) == req.index
+        assert int(d[f"PROTO_REPLY_NFIELDS_{req.name}"]) == len(req.reply)
+    for key in P.CONFIG.values():
+        assert int(d[f"PROTO_CFG_{key.name.upper()}"]) == key.id
+        assert d[f"PROTO_CFG_{key.name.upper()}_DEFAULT"] == f"{key.default}L"
+    for entry in P.FAULTS.entries:
+        assert d[f"PROTO_FAULT_{entry.name}"] == f"(1UL << {entry.value})"
+    assert int(d["PROTO_CFG_COUNT"]) == len(P.CONFIG)
+
+
+USE_TABLES = """#include "protocol_gen.h"
+int check(uint8_t req, uint8_t id) {
+  proto_range_t r = proto_req_arg_range(req, 0);
+  proto_cfg_t c = proto_cfg_row((uint8_t)proto_cfg_index(id));
+  return (int)(r.min + c.def) + proto_req_nargs(req) + PROTO_CFG_LEASE_MS_DEFAULT;
+}
+"""
+
+
+@pytest.mark.parametrize("compiler, flags, ext", [
+    ("gcc", ["-std=c99", "-Wpedantic"], "c"),
+    ("g++", ["-std=c++11"], "cpp"),
+    ("avr-gcc", ["-mmcu=atmega328p", "-Os", "-std=gnu99"], "c"),
+    ("avr-g++", ["-mmcu=atmega328p", "-Os"], "cpp"),
+])
+def test_header_and_frame_c_compile_warning_free(tmp_path, compiler, flags, ext):
+    if shutil.which(compiler) is None:
+        pytest.fail(f"{compiler} is not installed (make setup provisions it)")
+    src = tmp_path / f"use.{ext}"
+    src.write_text(USE_TABLES)
+    base = [compiler, *flags, "-Wall", "-Wextra", "-Werror", f"-I{ROOT / 'firmware' / 'core'}", "-c"]
+    out = subprocess.run([*base, str(src), "-o", str(tmp_path / "use.o")], capture_output=True, text=True)
+    assert out.returncode == 0, out.stderr
+    if ext == "c":
+        frame_c = ROOT / "firmware" / "core" / "frame.c"
+        out = subprocess.run([*base, str(frame_c), "-o", str(tmp_path / "frame.o")], capture_output=True, text=True)
+        assert out.returncode == 0, out.stderr
+
+
+def test_avr_tables_live_in_flash_not_ram(tmp_path):
+    obj = tmp_path / "frame.o"
+    subprocess.run(["avr-gcc", "-mmcu=atmega328p", "-Os", "-std=gnu99", f"-I{ROOT / 'firmware' / 'core'}", "-c",
+                    str(ROOT / "firmware" / "core" / "frame.c"), "-o", str(obj)], check=True)
+    sections = subprocess.run(["avr-size", "-A", str(obj)], capture_output=True, text=True, check=True).stdout
+    sizes = {m[0]: int(m[1]) for m in re.findall(r"^(\.[\w.]+)\s+(\d+)", sections, re.M)}
+    assert sizes.get(".data", 0) == 0 and sizes.get(".bss", 0) == 0
+    assert sizes[".progmem.data"] > 0
+
+
+def test_protocol_md_documents_every_message_error_and_key():
+    doc = (ROOT / "protocol" / "PROTOCOL.md").read_text()
+    for name in [*P.REQUESTS, *P.EVENTS]:
+        assert f"### {name}" in doc
+    for err in P.ERRORS.values():
+        assert f"| {err.code} | `{err.name}` |" in doc
+    for key in P.CONFIG.values():
+        assert f"| {key.id} | `{key.name}` |" in doc
+    for section in ("## Frames", "### CRC", "### Emergency stop", "## Units", "## Versioning", "### Schema hash"):
+        assert section in doc
+    assert "{{" not in doc

@@ -34,6 +34,7 @@ def provenance(session: Session, result) -> dict:
         "n_settings": result.n_groups,
         "rms_m": round(result.rms_m, 4),
         "loo_rms_m": round(result.loo_rms_m, 4),
+        "setting_rms_m": round(result.setting_rms_m, 4),
         "loo_setting_rms_m": round(result.loo_setting_rms_m, 4),
     }
 
@@ -51,7 +52,8 @@ def as_record(session: Session, result) -> dict:
         "session": session.name, "model": result.model, "aero": result.aero, "base_profile": result.base_profile,
         "fit": list(result.names), "values": result.values, "standard_errors": result.standard_errors,
         "correlation": result.correlation, "rms_m": result.rms_m, "loo_rms_m": result.loo_rms_m,
-        "loo_setting_rms_m": result.loo_setting_rms_m, "n_shots": result.n_points, "n_settings": result.n_groups,
+        "setting_rms_m": result.setting_rms_m, "loo_setting_rms_m": result.loo_setting_rms_m,
+        "n_shots": result.n_points, "n_settings": result.n_groups,
         "settings": per_setting(result),
     }
 

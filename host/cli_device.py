@@ -65,7 +65,9 @@ def _config_status(name):
 def status(options):
     """Who the rig is (HELLO), its state, speeds, faults and link counters.
 
-    Exits 5 when a fault or the emergency stop is latched (after showing everything).
+    Exits 5 when a fault or the emergency stop is latched (after showing everything). Without
+    encoders (OPEN_LOOP) the speeds are feed-forward estimates, and it says so (--json:
+    "open_loop": true).
 
     \b
     Examples:
@@ -87,6 +89,8 @@ def status(options):
         click.echo(f"target   {now.target_hz:+7.3f} Hz")
         for name, hz, duty in zip("AB", now.measured_hz, now.duty_pm):
             click.echo(f"motor {name}  {hz:+7.3f} Hz   duty {duty:+5d} ‰")
+        if now.open_loop:
+            click.echo("speeds   feed-forward estimates, unverified (no encoders: open loop)")
         click.echo(f"faults   {', '.join(now.faults) or 'none'}")
         click.echo("counters " + "  ".join(f"{k} {v}" for k, v in counters.items()))
     problem = latched_problem(now)

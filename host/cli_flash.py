@@ -114,16 +114,20 @@ def flash(options, flash_port, project_dir):
 @click.option("--ppr", type=click.IntRange(0, 64), default=20, show_default=True,
               help="Encoder pulses per revolution; 0 = no encoders (open loop).")
 @click.option("--eeprom", type=click.Path(dir_okay=False),
-              help="EEPROM file (default: the one `--port emu://` uses; 'none' = blank, not kept).")
+              help="EEPROM file (default: the one `--port emu://` uses for this --ppr; 'none' = blank, not kept).")
 @click.option("--speed", type=click.FloatRange(0, 100), default=1.0, show_default=True,
               help="Simulated time per real second; 0 = as fast as possible.")
 @click.option("--elf", type=click.Path(dir_okay=False, exists=True), help="Firmware image (default: the built one).")
+@click.option("--factory/--no-factory", default=True, show_default=True,
+              help="Configure a new EEPROM for the emulated encoders (enc_ppr), as the rig's builder would.")
 @json_option
 @pass_options
-def emulator(options, ppr, eeprom, speed, elf):
+def emulator(options, ppr, eeprom, speed, elf, factory):
     """Run the emulated rig (the real firmware in simavr) in the foreground; print its pty.
 
     Another terminal then talks to it like to a real Uno. Ctrl-C stops it (its EEPROM is kept).
+    The EEPROM is the one `--port emu://` uses for this --ppr (one file per encoder fitting);
+    a new one is first configured for the emulated encoders (enc_ppr = --ppr, saved).
 
     \b
     Examples:
@@ -133,14 +137,22 @@ def emulator(options, ppr, eeprom, speed, elf):
     """
     from spinrig.host.connection import SignalGuard
     from spinrig.host.emulator import Emulator, EmulatorError, default_eeprom_path
+    from spinrig.host.protocol_emu import factory_configure, is_blank
     if eeprom is None:
-        eeprom = default_eeprom_path()
+        eeprom = default_eeprom_path(ppr)
     elif eeprom.lower() == "none":
         eeprom = None
+    blank = is_blank(eeprom)
     try:
         emu = Emulator(elf, eeprom=eeprom, ppr=ppr, speed=speed).start()
     except EmulatorError as exc:
         raise Unreachable(" ".join(str(exc).split())) from exc
+    if blank and factory:
+        try:
+            factory_configure(emu)
+        except EmulatorError as exc:
+            raise Unreachable(" ".join(str(exc).split())) from exc
+        emu.reset(flush=True)          # the first host to open the pty meets a clean boot
     try:
         with SignalGuard():
             if options.json:

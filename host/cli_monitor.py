@@ -27,8 +27,10 @@ def event_text(message):
     if message.name == "TEL":
         s = Status.from_fields(f)
         faults = f"  faults {','.join(s.faults)}" if s.faults else ""
+        estimated = "  open loop: estimated speeds" if s.open_loop else ""
         return (f"{s.state:<7} target {s.target_hz:+7.3f} Hz  A {s.measured_hz[0]:+7.3f} Hz  "
-                f"B {s.measured_hz[1]:+7.3f} Hz  duty A {s.duty_pm[0]:+5d} ‰  B {s.duty_pm[1]:+5d} ‰{faults}")
+                f"B {s.measured_hz[1]:+7.3f} Hz  duty A {s.duty_pm[0]:+5d} ‰  B {s.duty_pm[1]:+5d} ‰"
+                f"{faults}{estimated}")
     if message.name == "STATE":
         return f"state {state_name(f['prev'])} -> {state_name(f['state'])} ({reason_name(f['reason'])})"
     if message.name == "FAULT":
@@ -52,7 +54,9 @@ def event_text(message):
 def monitor(options, raw, csv_path, rate, duration):
     """Live telemetry and events until Ctrl-C (which ends it normally, exit 0).
 
-    Text by default, one JSON object per event with --json, wire frames with --raw.
+    Text by default, one JSON object per event with --json, wire frames with --raw. Without
+    encoders the speeds are feed-forward estimates: TEL lines say "open loop: estimated speeds"
+    (--json: "open_loop": true; the CSV's flags column has OPEN_LOOP).
 
     \b
     Examples:
@@ -93,9 +97,18 @@ def _follow(rig, options, raw_lines, log, start, duration):
         if raw_lines is not None:
             continue
         if options.json:
-            click.echo(json.dumps({"t_s": round(t_s, 3), "event": message.name, **message.fields}))
+            click.echo(json.dumps({"t_s": round(t_s, 3), "event": message.name, **message.fields,
+                                   **_decoded(message)}))
         else:
             click.echo(f"{t_s:8.3f}  {event_text(message)}")
+
+
+def _decoded(message):
+    """What a JSON reader should not have to decode from bit masks: TEL's open-loop flag."""
+    if message.name != "TEL":
+        return {}
+    from spinrig.host.replies import Status
+    return {"open_loop": Status.from_fields(message.fields).open_loop}
 
 
 class _csv_writer:

@@ -8,7 +8,7 @@ from spinrig.host.cli import json_option, pass_options
 from spinrig.host.errors import BadInput, NotReadyInTime
 from spinrig.host.output import Progress, emit_json
 from spinrig.host.params import Seconds
-from spinrig.host.spinning import latched_problem, mean_spin_hz, spin_up, stopped_by_itself
+from spinrig.host.spinning import OPEN_LOOP_NOTE, latched_problem, mean_spin_hz, spin_up, stopped_by_itself
 from spinrig.sim.options import SPIN_HZ, SignedArgsCommand, model_options
 
 BAR_WIDTH = 12
@@ -29,20 +29,24 @@ def ready_line(result):
     a, b = result.measured_hz
     target = result.target_hz
     worst = max(abs(a - target), abs(b - target)) / abs(target) * 100 if target else 0.0
-    checked = ("open loop: speeds are feed-forward estimates, READY unverified" if result.reading.open_loop
-               else f"within {worst:.1f} % of target")
+    checked = (OPEN_LOOP_NOTE if result.reading.open_loop else f"within {worst:.1f} % of target")
     return (f"READY after {result.time_to_ready_s:.2f} s: motor A {a:+.3f} Hz, motor B {b:+.3f} Hz "
             f"(target {target:+.2f} Hz, {checked})")
 
 
 def ready_json(result, after):
-    """The object `--until-ready --json` prints (documented in the README)."""
+    """The object `--until-ready --json` prints (documented in the README). Without encoders
+    (OPEN_LOOP) `measured_hz` are the firmware's feed-forward estimates: open_loop true,
+    verified false."""
+    open_loop = result.reading.open_loop
     return {"ready": result.ready,
             "time_to_ready_s": None if result.time_to_ready_s is None else round(result.time_to_ready_s, 3),
             "target_hz": result.target_hz,
             "measured_hz": [round(v, 3) for v in result.measured_hz],
             "predicted_distance_m": round(after.distance_m, 4),
-            "predicted_first_bounce_m": round(after.first_bounce_m, 4)}
+            "predicted_first_bounce_m": round(after.first_bounce_m, 4),
+            "open_loop": open_loop,
+            "verified": not open_loop}
 
 
 class SpinRun:
@@ -113,7 +117,9 @@ def spin(options, hz, sim_options, until_ready, timeout, hold):
     it by hand and records the moment. Every way out stops the motors.
 
     With --until-ready --json it prints one object: ready, time_to_ready_s, target_hz,
-    measured_hz [A, B], predicted_distance_m, predicted_first_bounce_m.
+    measured_hz [A, B], predicted_distance_m, predicted_first_bounce_m, open_loop, verified.
+    Without encoders (open loop) the speeds are the firmware's feed-forward estimates and READY
+    only means settle_ms passed: open_loop is true, verified false, and the READY line says so.
 
     \b
     Examples:

@@ -149,8 +149,9 @@ class TuneResult:
         return values
 
 
-def analyse(runs, closed_loop_tau_s):
-    """Fit the feed-forward line and the first-order step response per motor and direction."""
+def analyse(runs, closed_loop_tau_s, setpoint_weight):
+    """Fit the feed-forward line and the first-order step response per motor and direction;
+    PI gains for the mean plant with the firmware's setpoint weight (tuning.weighted_pi)."""
     feed_forward, responses = {}, {}
     for run in runs:
         for motor in MOTORS:
@@ -163,7 +164,7 @@ def analyse(runs, closed_loop_tau_s):
         raise BadInput("no step response to fit: give at least two --levels")
     tau = sum(r.tau_s for r in responses.values()) / len(responses)
     gain = sum(1.0 / ff.slope_pm_per_hz for ff in feed_forward.values()) / len(feed_forward)
-    kp, ki = tuning.simc_pi(gain, tau, DELAY_S, closed_loop_tau_s)
+    kp, ki = tuning.weighted_pi(gain, tau, DELAY_S, closed_loop_tau_s, setpoint_weight)
     return TuneResult(feed_forward, responses, kp, ki)
 
 
@@ -200,7 +201,8 @@ def result_table(result, current):
 @click.option("--settle", type=Seconds(0.6, 20), default=3.0, show_default=True,
               help="At most this many seconds per level for the speed to settle.")
 @click.option("--closed-loop-tau", type=Seconds(0.02, 5), default=0.1, show_default=True,
-              help="Wanted closed-loop time constant for the suggested PI gains (smaller = stiffer).")
+              help="Closed-loop time constant for kp by SIMC (smaller = stiffer); 0.1 s gives the "
+                   "firmware's tuned defaults on the emulated plant.")
 @click.option("--yes", "-y", is_flag=True, help="Write the values without asking (scripts).")
 @click.option("--no-save", is_flag=True, help="Write to the running config only, not to EEPROM.")
 @json_option
@@ -210,7 +212,16 @@ def tune(options, levels, settle, closed_loop_tau, yes, no_save):
 
     Steps both motors together through the duty levels in each direction (MOTOR), takes the
     steady speed at each level, fits duty = offset + slope * speed per motor and direction,
-    fits a first-order lag to the step response and suggests kp/ki by Skogestad's SIMC rule.
+    fits a first-order lag (gain K, time constant tau) to the step response, and suggests PI
+    gains for the firmware's loop (feed-forward, kp on sp_weight_pm * target - speed):
+
+    \b
+      kp = tau / (K * (closed-loop tau + 0.02 s))       Skogestad's SIMC rule
+      ki = max(kp / min(tau, 4 * (closed-loop tau + 0.02 s)),
+               kp * (1 - b) * (1 + K * kp) / tau)        b = sp_weight_pm / 1000
+
+    The second ki term lets the integrator make up the setpoint weight's kp*(1-b)*target within
+    the time constant of the loop closed by P alone: less creeps to the target, more overshoots.
     Shows the table; writes the config (and saves it) only after you confirm, or with --yes.
 
     \b
@@ -228,6 +239,7 @@ def tune(options, levels, settle, closed_loop_tau, yes, no_save):
             raise problem
         tel_ms = rig.client.config_get("tel_ms")
         current = rig.client.config_list()
+        weight_pm = current.get("sp_weight_pm", 1000)     # a firmware without setpoint weighting: b = 1
         rig.client.tel_rate(TUNE_TEL_S)
         try:
             tuner = Tuner(rig, levels, settle, progress)
@@ -239,14 +251,15 @@ def tune(options, levels, settle, closed_loop_tau, yes, no_save):
         wait_motors_off(rig)
         progress.done()
         try:
-            result = analyse(runs, closed_loop_tau)
+            result = analyse(runs, closed_loop_tau, weight_pm / 1000.0)
         except ValueError as exc:           # the measurements do not fit a motor: say why
             raise BadInput(f"tune: {exc}") from exc
         values = clip_to_ranges(result.config_values())
         if not options.json:
             click.echo(result_table(result, current))
-            click.echo(f"PI by SIMC (closed-loop tau {closed_loop_tau:g} s): kp {values['kp']} ‰/Hz "
-                       f"(now {current.get('kp')}), ki {values['ki']} ‰/(Hz·s) (now {current.get('ki')})")
+            click.echo(f"PI for closed-loop tau {closed_loop_tau:g} s, setpoint weight {weight_pm} ‰: "
+                       f"kp {values['kp']} ‰/Hz (now {current.get('kp')}), ki {values['ki']} ‰/(Hz·s) "
+                       f"(now {current.get('ki')})")
         write = yes or (not options.json and click.confirm(
             f"write these {len(values)} values to the rig{'' if no_save else ' and save them'}?", err=True))
         if write:
@@ -256,6 +269,7 @@ def tune(options, levels, settle, closed_loop_tau, yes, no_save):
                 rig.client.config_save()
     if options.json:
         emit_json({"values": values, "previous": {k: current.get(k) for k in values}, "written": write,
+                   "sp_weight_pm": weight_pm, "closed_loop_tau_s": closed_loop_tau,
                    "saved": write and not no_save,
                    "fits": [{"motor": m, "direction": d, "offset_pm": ff.offset_pm,
                              "slope_pm_per_hz": ff.slope_pm_per_hz, "rms_pm": ff.rms_pm,

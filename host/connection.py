@@ -109,6 +109,7 @@ class RigConnection:
         self.events = None
         self.hello = None
         self.motion_commanded = False
+        self.motors_after = None            # how close() left them: errors.MOTORS_* or None
         self._signals = SignalGuard()
 
     # ---------------------------------------------------------------- lifetime
@@ -135,8 +136,10 @@ class RigConnection:
             raise
         return self
 
-    def __exit__(self, *exc):
+    def __exit__(self, exc_type, exc, tb):
         self.close()
+        if isinstance(exc, (KeyboardInterrupt, errors.Terminated)):
+            errors.note_motors(exc, self.motors_after)
         return False
 
     def _connect(self):
@@ -154,15 +157,22 @@ class RigConnection:
         return hello
 
     def close(self):
-        """Stop the motors if we moved them and the link still works; then release everything."""
+        """Stop the motors if we moved them and the link still works; then release everything.
+
+        `motors_after` says what happened to them: MOTORS_STOPPED (STOP sent and acknowledged),
+        MOTORS_LEASE (they may run until the firmware's lease stops them), None (not moved).
+        """
         with _InterruptsIgnored():
             try:
-                if self.client is not None and self.motion_commanded and self.link_alive():
-                    try:
-                        self.client.stop(timeout=STOP_TIMEOUT_S)
-                        self.motion_commanded = False
-                    except Exception:
-                        pass        # the lease stops the motors when the link is really gone
+                if self.client is not None and self.motion_commanded:
+                    self.motors_after = errors.MOTORS_LEASE
+                    if self.link_alive():
+                        try:
+                            self.client.stop(timeout=STOP_TIMEOUT_S)
+                            self.motion_commanded = False
+                            self.motors_after = errors.MOTORS_STOPPED
+                        except Exception:
+                            pass    # the lease stops the motors when the link is really gone
             finally:
                 for part in (self.client, self.serial):
                     if part is not None:

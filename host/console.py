@@ -7,6 +7,7 @@ from spinrig.host.keys import ENTER, EOF
 from spinrig.host.spinning import fire_shot, latched_problem, stopped_by_itself
 
 KEYS_HELP = "keys: f or Enter = fire (asks first), s = stop, r = spin up again, q = quit (stops)"
+KEY_LEGEND = "[f]ire [s]top [r]espin [q]uit"      # on the live line, after the status
 CONFIRM_TIMEOUT_S = 15.0
 MANUAL_VALVE_TIMEOUT_S = 60.0
 SHOT_STATES = {"ARMED", "FIRE"}      # passed through by every shot: not worth a line each
@@ -32,10 +33,9 @@ class Screen:
         click.echo(text, err=True)
 
 
-def live_line(status):
+def live_line(status, legend=KEY_LEGEND):
     a, b = status.measured_hz
-    return (f"{status.state:<7} A {a:+7.2f} Hz  B {b:+7.2f} Hz  (target {status.target_hz:+.2f})   "
-            "[f]ire [s]top [r]espin [q]uit")
+    return f"{status.state:<7} A {a:+7.2f} Hz  B {b:+7.2f} Hz  (target {status.target_hz:+.2f})   {legend}"
 
 
 def shot_line(shot):
@@ -54,15 +54,18 @@ class OperatorConsole:
     """Key loop over a READY rig; raises DeviceFault (exit 5) or Unreachable (exit 4) when the rig does.
 
     respin() is called for `r` and must spin up again and report READY (it is `rig spin`'s own
-    spin-up, so the console shows exactly what the command shows).
+    spin-up, so the console shows exactly what the command shows). `keys` has read_key(timeout)
+    and flush(); `legend` is the key legend on the live line (a caller with its own keys, such
+    as a campaign, shows those).
     """
 
-    def __init__(self, rig, keys, target_hz, screen, respin):
+    def __init__(self, rig, keys, target_hz, screen, respin, legend=KEY_LEGEND):
         self.rig = rig
         self.keys = keys
         self.target_hz = target_hz
         self.screen = screen
         self.respin = respin
+        self.legend = legend
         self.shots = []
         self.status = rig.client.status()
 
@@ -81,6 +84,8 @@ class OperatorConsole:
             elif key == "r":
                 self.respin()
             elif key in ("q", EOF):
+                self.rig.stop()
+                self.screen.say("motors stopped")
                 return self.shots
             elif key in ("?", "h"):
                 self.screen.ask(KEYS_HELP)
@@ -102,9 +107,16 @@ class OperatorConsole:
                 raise problem
             if not {before, self.status.state} & SHOT_STATES:
                 self.screen.say(f"{before} -> {self.status.state}" + (f" ({reason})" if reason else ""))
-        self.screen.live(live_line(self.status))
+        self.screen.live(live_line(self.status, self.legend))
 
-    def _wait_key(self, timeout_s):
+    def _question(self, text, timeout_s):
+        """Ask, then wait up to `timeout_s` for the answer key (None if none came).
+
+        Keys typed ahead are forgotten BEFORE the question shows (an old Enter must not
+        confirm a new question); one typed the instant it shows is the answer.
+        """
+        self.keys.flush()
+        self.screen.ask(text)
         deadline = time.monotonic() + timeout_s
         while time.monotonic() < deadline:
             key = self.keys.read_key(timeout=0.1)
@@ -118,9 +130,8 @@ class OperatorConsole:
         if self.status.state != "READY":
             self.screen.say(f"not READY ({self.status.state}): wait for READY, or r to spin up again")
             return
-        self.keys.flush()           # before asking: a key typed after the question must count
-        self.screen.ask(f"fire at {self.target_hz:+.2f} Hz? press y to fire, any other key cancels")
-        if self._wait_key(CONFIRM_TIMEOUT_S) != "y":
+        if self._question(f"fire at {self.target_hz:+.2f} Hz? press y to fire, any other key cancels",
+                          CONFIRM_TIMEOUT_S) != "y":
             self.screen.say("not fired")
             return
         try:
@@ -135,6 +146,4 @@ class OperatorConsole:
         self.status = self.rig.client.status()     # the shot consumed the telemetry meanwhile
 
     def _manual_valve(self):
-        self.keys.flush()
-        self.screen.ask(">>> no valve fitted: OPEN THE VALVE NOW, then press Enter <<<")
-        self._wait_key(MANUAL_VALVE_TIMEOUT_S)
+        self._question(">>> no valve fitted: OPEN THE VALVE NOW, then press Enter <<<", MANUAL_VALVE_TIMEOUT_S)

@@ -41,6 +41,7 @@ PLANT_OPTIONS = {
     "ball": "--ball",
 }
 MOTORS = ("a", "b", "both")
+DEFAULT_PPR = 20          # the harness's encoders, and the firmware's enc_ppr default
 
 
 class EmulatorError(RuntimeError):
@@ -64,10 +65,13 @@ def default_binary() -> Path:
     return Path(os.environ.get("RIG_EMULATOR_BIN") or repo_root() / BIN_RELATIVE)
 
 
-def default_eeprom_path() -> Path:
-    """Where `emu://` keeps the emulated EEPROM between runs (XDG cache dir)."""
+def default_eeprom_path(ppr: int = DEFAULT_PPR) -> Path:
+    """Where `emu://` keeps the EEPROM of the emulated rig with `ppr` encoder pulses per turn
+    between runs (XDG cache dir): one file per encoder fitting, since each is a rig of its own
+    (emu-eeprom.bin for the default 20 ppr, emu-eeprom-ppr0.bin without encoders, ...)."""
     cache = os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache"
-    return Path(cache) / "spinrig" / "emu-eeprom.bin"
+    name = "emu-eeprom.bin" if ppr == DEFAULT_PPR else f"emu-eeprom-ppr{ppr}.bin"
+    return Path(cache) / "spinrig" / name
 
 
 def register() -> None:
@@ -105,7 +109,7 @@ class Emulator:
     """One running harness. Use as a context manager, or call start() and stop()."""
 
     def __init__(self, elf: str | os.PathLike | None = None, *, eeprom: str | os.PathLike | None = None,
-                 ppr: int = 20, speed: float = 1.0, seed: int | None = None,
+                 ppr: int = DEFAULT_PPR, speed: float = 1.0, seed: int | None = None,
                  binary: str | os.PathLike | None = None, trace: bool = False, **plant: Any):
         unknown = sorted(set(plant) - set(PLANT_OPTIONS))
         if unknown:
@@ -193,12 +197,12 @@ class Emulator:
                     proc.wait(timeout=2)
                 except subprocess.TimeoutExpired:
                     _kill(proc)
+        self._join()            # the readers end at EOF once the harness is gone: close after them
         for stream in (proc.stdin, proc.stdout, proc.stderr):
             try:
                 stream.close()
             except (OSError, ValueError):
                 pass
-        self._join()
         if self._finalizer is not None:
             self._finalizer.detach()
         return proc.returncode
@@ -354,7 +358,7 @@ class Emulator:
             raise EmulatorError(f"emulator did not answer within {timeout:.0f} s") from None
 
     def _read_stdout(self) -> None:
-        for line in self._proc.stdout:
+        for line in self._lines(self._proc.stdout):
             try:
                 message = json.loads(line)
             except json.JSONDecodeError:
@@ -364,8 +368,16 @@ class Emulator:
         self._replies.put(None)
 
     def _read_stderr(self) -> None:
-        for line in self._proc.stderr:
+        for line in self._lines(self._proc.stderr):
             self._stderr.append(line.rstrip())
+
+    @staticmethod
+    def _lines(stream) -> Iterator[str]:
+        """The stream's lines until EOF, or until stop() closed it (a harness that did not exit)."""
+        try:
+            yield from stream
+        except (OSError, ValueError):
+            return
 
     def _stderr_text(self) -> str:
         deadline = time.monotonic() + 0.5

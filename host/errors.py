@@ -15,8 +15,12 @@ INTERRUPTED = 130     # Ctrl-C (128 + SIGINT); SIGTERM/SIGHUP give 128 + their n
 
 EXIT_CODES_HELP = (
     "Exit codes: 0 ok, 2 bad input, 3 not READY in time, 4 device unreachable / no HELLO / "
-    "protocol mismatch, 5 device fault or E-stop, 130 interrupted (motors stopped)."
+    "protocol mismatch, 5 device fault or E-stop, 130 interrupted (motors stopped if they ran)."
 )
+
+# What an interrupted command did to the motors (RigConnection notes it on the exception).
+MOTORS_STOPPED = "motors stopped"
+MOTORS_LEASE = "motors not confirmed stopped: the rig's lease stops them"
 
 # NAK error names (protocol/spec.toml [[errors]]) by the exit code they mean for the user.
 NAK_EXIT_CODES = {
@@ -78,6 +82,17 @@ class Terminated(BaseException):
         self.signum = signum
 
 
+def note_motors(exc, motors):
+    """Remember on an interrupting exception what leaving the rig did to the motors."""
+    exc.rig_motors = motors
+
+
+def _interrupted(head, exc):
+    """`interrupted: motors stopped` only when a STOP was sent; plain `interrupted` when nothing moved."""
+    motors = getattr(exc, "rig_motors", None)
+    return f"{head}: {motors}" if motors else head
+
+
 def lost_link_line(cause, url=None):
     """The one line for a port that failed mid-session (cable pulled, emulator gone)."""
     where = f" on {url}" if url else ""
@@ -112,9 +127,9 @@ def describe(exc):
     if isinstance(exc, click.ClickException):
         return exc.format_message(), exc.exit_code
     if isinstance(exc, Terminated):
-        return f"terminated by signal {exc.signum}: motors stopped", 128 + exc.signum
+        return _interrupted(f"terminated by signal {exc.signum}", exc), 128 + exc.signum
     if isinstance(exc, (KeyboardInterrupt, click.Abort)):
-        return "interrupted: motors stopped", INTERRUPTED
+        return _interrupted("interrupted", exc), INTERRUPTED
     client = _client_module()
     if client is not None:
         if isinstance(exc, client.NakError):

@@ -156,50 +156,16 @@ def as_csv(rows: list[SettingSummary]) -> str:
 # ------------------------------------------------------------------------------------ Graph 4
 
 CURVE_SPINS = (-16.0, 16.0, 0.25)
-# Model curves in colours the measurements (red topspin, blue backspin) do not use; green first,
-# as the essay drew its theory.
-CURVE_COLOURS = ("tab:green", "tab:orange", "tab:purple", "tab:brown", "tab:gray", "tab:olive")
-CURVE_STYLES = ("-", "--", "-.", ":")
-SENSES = (("topspin", "tab:red", lambda hz: hz > 0), ("backspin", "tab:blue", lambda hz: hz < 0),
-          ("no spin", "black", lambda hz: hz == 0))
 
 
 def plot_graph4(path, session: Session, rows: list[SettingSummary], shots: list[Shot], curves: list) -> Path:
-    """The essay's Graph 4 for a session: every shot (faint), each setting's mean with its
-    (max - min)/2 error bars (red topspin, blue backspin), and one curve per model choice."""
+    """The essay's Graph 4 for a session (spinrig.sim.plots draws it): every shot (faint), each
+    setting's mean with its (max - min)/2 error bars, and one curve per (label, SimOptions)."""
     import numpy as np
-    from spinrig.sim.plots import PlottingUnavailable
-    try:
-        import matplotlib
-    except ImportError:
-        raise PlottingUnavailable("plotting needs matplotlib: pip install 'spinrig[plot]'") from None
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
+    from spinrig.sim.plots import plot_graph4 as draw
     start, stop, step = CURVE_SPINS
     spins = np.arange(start, stop + step / 2, step)
-    fig, ax = plt.subplots(figsize=(10, 6), layout="constrained")
-    for i, (label, sim_options) in enumerate(curves):
-        distances = model_distances(spins, sim_options)
-        gaps = np.nonzero(np.abs(np.diff(distances)) > 0.5)[0] + 1    # the essay program's jump: no line across
-        ax.plot(np.insert(spins, gaps, np.nan), np.insert(distances, gaps, np.nan), CURVE_STYLES[i % len(CURVE_STYLES)],
-                color=CURVE_COLOURS[i % len(CURVE_COLOURS)], lw=2, label=label)
-    for sense, color, belongs in SENSES:
-        picked = [r for r in rows if belongs(r.setting_hz)]
-        if not picked:
-            continue
-        ax.plot([s.spin_hz for s in shots if belongs(s.setting_hz)],
-                [s.distance_m for s in shots if belongs(s.setting_hz)], ".", color=color, alpha=0.35, ms=6)
-        ax.errorbar([r.spin_hz for r in picked], [r.distance_m for r in picked],
-                    xerr=[r.spin_unc_hz for r in picked], yerr=[r.distance_unc_m for r in picked],
-                    fmt="o", color=color, ms=7, capsize=4, label=f"measured mean ± (max-min)/2, {sense}")
-    ax.axvline(0, color="0.6", lw=0.8)
-    ax.set_xlim(start - 0.5, stop + 0.5)
-    ax.set_xlabel("spin (Hz)   negative = backspin, positive = topspin")
-    ax.set_ylabel("distance to the second bounce (m)")
-    ax.grid(alpha=0.3)
-    ax.legend(fontsize=9, loc="best")
-    ax.set_title(f"Session {session.name}: {len(shots)} shots at {len(rows)} settings (small dots: single shots)")
-    fig.savefig(path, dpi=130)
-    plt.close(fig)
+    drawn = {label: (spins, model_distances(spins, sim_options)) for label, sim_options in curves}
+    draw(drawn, path, measured=rows, shots=shots, measured_label=f"session {session.name}",
+         title=f"Session {session.name}: {len(shots)} shots at {len(rows)} settings (small dots: single shots)")
     return Path(path)

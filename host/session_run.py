@@ -22,6 +22,7 @@ from .measure import DEFAULT_FPS, DEFAULT_RULER_M, EntryError, parse_distance, p
 from .session_db import Session, ShotLog, Slot
 
 SKIP, REDO, QUIT = "s", "r", "q"
+KEY_LEGEND = "[f]ire [s]kip [q]uit"        # the live line while READY: s skips here, not stops
 COMMAND_KEYS = {SKIP: "skip", REDO: "redo", QUIT: "quit"}
 SHOT_WINDOW_MAX_S = 6.0        # FIRE lasts valve_ms (at most 5 s) or the manual-valve window
 BACKSPACE = ("\x7f", "\x08")
@@ -147,29 +148,6 @@ def _finite(value):
     return None if value is None or not math.isfinite(value) else float(value)
 
 
-class CampaignScreen:
-    """The console's Screen with this loop's keys on its live status line (s skips here)."""
-
-    def __init__(self, screen):
-        self._screen = screen
-        self.say, self.ask = screen.say, screen.ask
-
-    def live(self, text):
-        status = text.rsplit("   ", 1)[0]       # console.live_line: status, then its own key legend
-        self._screen.live(f"{status}   [f]ire [s]kip [q]uit")
-
-
-class KeysFlushedBefore:
-    """The operator's keys as handed to the console: it flushes after printing a question, so a
-    key pressed right after the question could be lost; this loop flushes before instead."""
-
-    def __init__(self, operator):
-        self.read_key = operator.read_key
-
-    def flush(self):
-        pass
-
-
 class CampaignRun:
     """One `session run`: the loop over open slots with the rig held in a RigConnection."""
 
@@ -257,7 +235,7 @@ class CampaignRun:
             self.screen.ask(f"key {key!r} does nothing here: {question}")
 
     def _spin_up(self, slot: Slot):
-        from .spinning import spin_up
+        from .spinning import OPEN_LOOP_NOTE, spin_up
         target = slot.setting_hz
         self._wait_shot_done()              # with --keep-spinning the last shot's FIRE may still run
         while True:
@@ -271,8 +249,9 @@ class CampaignRun:
                 a, b = result.measured_hz
                 from .forecast import forecast
                 again = forecast((a + b) / 2, self.settings.sim_options)
-                self.screen.say(f"READY after {result.time_to_ready_s:.1f} s: A {a:+.2f} Hz, B {b:+.2f} Hz; "
-                                f"at the measured spin: {again.line()}")
+                unverified = f" ({OPEN_LOOP_NOTE})" if result.reading.open_loop else ""
+                self.screen.say(f"READY after {result.time_to_ready_s:.1f} s: A {a:+.2f} Hz, B {b:+.2f} Hz"
+                                f"{unverified}; at the measured spin: {again.line()}")
                 return result
             a, b = result.measured_hz
             self.screen.say(f"not READY within {self.settings.spinup_timeout_s:g} s "
@@ -292,8 +271,8 @@ class CampaignRun:
     def _fire(self, slot: Slot):
         """Fire through `rig spin`'s own console (confirmation, manual valve, NAKs, live status)."""
         from .console import OperatorConsole
-        console = OperatorConsole(self.rig, KeysFlushedBefore(self.operator), slot.setting_hz,
-                                  CampaignScreen(self.screen), respin=lambda: None)
+        console = OperatorConsole(self.rig, self.operator, slot.setting_hz, self.screen, respin=lambda: None,
+                                  legend=KEY_LEGEND)
         while True:
             self._ask_key(f"READY at {slot.setting_hz:+g} Hz: f or Enter = fire · s = skip · q = quit (stops)",
                           accept=(ENTER, "f"), watch=console.refresh)
@@ -303,8 +282,7 @@ class CampaignRun:
                 self._spin_up(slot)
                 console.refresh()
                 continue
-            self.operator.flush()
-            console.fire()
+            console.fire()                  # it forgets keys typed ahead before it asks
             self.progress.done()
             if not console.shots:
                 continue                    # cancelled or refused: the console said why

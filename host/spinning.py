@@ -1,6 +1,7 @@
 """The `rig spin` machinery: spin-up to READY, one shot, the event feed — reusable by campaigns."""
 import collections
 import queue
+import re
 import time
 from dataclasses import dataclass
 
@@ -8,6 +9,7 @@ from spinrig.host.errors import DeviceFault, Unreachable
 from spinrig.host.replies import Status
 
 MHZ = 1000.0
+OPEN_LOOP_NOTE = "open loop: speeds are feed-forward estimates, READY unverified"
 
 
 def mean_spin_hz(status):
@@ -18,16 +20,32 @@ def mean_spin_hz(status):
 def status_dict(status):
     return {"state": status.state, "flags": list(status.flags), "faults": list(status.faults),
             "target_hz": status.target_hz, "measured_hz": list(status.measured_hz),
-            "duty_pm": list(status.duty_pm)}
+            "duty_pm": list(status.duty_pm), "open_loop": status.open_loop}
+
+
+# The first clause of a spec doc: up to a comma, semicolon or full stop outside parentheses.
+FIRST_CLAUSE = re.compile(r"(?:[^,;.(]|\.(?=\S)|\([^)]*\))*")
+ONE_MOTOR = re.compile(r"\bMotor [AB]\b")
+
+
+def fault_meaning(name):
+    """What a fault bit means, for one line: its spec doc's first clause, with "Motor A/B" made
+    "motor", so that the A and B faults of one kind read alike (their names say which)."""
+    from spinrig.protocol import FAULTS
+    fault = FAULTS.by_name.get(name)
+    if fault is None:
+        return ""
+    return ONE_MOTOR.sub("motor", FIRST_CLAUSE.match(fault.doc).group(0).strip())
 
 
 def describe_faults(names):
-    """`STALL_A (Motor A driven but ...); ...`: each fault bit with the first sentence of its spec doc."""
-    from spinrig.protocol import FAULTS
-
-    def meaning(name):
-        return FAULTS.by_name[name].doc.split(". ")[0].rstrip(".")
-    return "; ".join(f"{name} ({meaning(name)})" if name in FAULTS.by_name else name for name in names)
+    """`STALL_A, STALL_B: motor driven but it never got turning (no pulses); ...`: the faults
+    grouped by meaning, each group with its meaning's first clause."""
+    groups = {}
+    for name in names:
+        groups.setdefault(fault_meaning(name), []).append(name)
+    return "; ".join(f"{', '.join(group)}: {meaning}" if meaning else ", ".join(group)
+                     for meaning, group in groups.items())
 
 
 def latched_problem(reading):

@@ -76,6 +76,25 @@ def simc_pi(gain_hz_per_pm, tau_s, delay_s, closed_loop_tau_s):
     return float(kp), float(kp / tau_i)
 
 
+def weighted_pi(gain_hz_per_pm, tau_s, delay_s, closed_loop_tau_s, setpoint_weight):
+    """PI gains for the firmware's loop: feed-forward + kp on (b*r - y) + ki on (r - y).
+
+    kp is SIMC's (simc_pi). The integral gain must do more than SIMC asks: with setpoint
+    weight b < 1 the P term acts on b*r - y, so after a SPIN step it pulls the duty down by
+    kp*(1 - b)*r at the target, which only the integrator can make up. For the plant
+    tau*y' = K*(u - u0) - y with the feed-forward supplying r's duty, the integral ends at
+    ki * integral(e dt) = kp*(1 - b)*r. Making that area r*T, with T = tau / (1 + K*kp) the
+    time constant of the loop closed by P (and feed-forward) alone, gives
+        ki = kp * (1 - b) * (1 + K*kp) / tau :
+    the speed comes in on the P loop's own time scale; less ki leaves a slow creep to the
+    target, more overshoots (the error has to turn negative to return the extra area). SIMC's
+    kp / tau_I stays the floor (feed-forward error, load; b near 1).
+    """
+    kp, ki_simc = simc_pi(gain_hz_per_pm, tau_s, delay_s, closed_loop_tau_s)
+    loop_tau = tau_s / (1.0 + gain_hz_per_pm * kp)
+    return kp, max(ki_simc, kp * (1.0 - setpoint_weight) / loop_tau)
+
+
 def steady_mean(values, tail_fraction=0.5):
     """Mean and standard deviation of the last `tail_fraction` of a settled recording."""
     values = np.asarray(values, dtype=float)

@@ -90,7 +90,7 @@ ERRORS = (
     (4, 'BAD_ARGUMENT', 'Wrong number of arguments for this request.'),
     (5, 'OUT_OF_RANGE', 'An argument is outside its documented range.'),
     (6, 'WRONG_STATE', 'Not allowed in the current state (e.g. CFG_SET while motors run, ARM when not READY).'),
-    (7, 'NOT_ARMED', 'FIRE without a live ARM (never armed, expired, or disarmed by drift).'),
+    (7, 'NOT_ARMED', 'FIRE while READY without a live ARM (never armed, expired, or a drift disarmed it), or while the previous shot is still in FIRE.'),
     (8, 'NOT_READY', 'ARM or FIRE while the motors are not READY.'),
     (9, 'FAULT_LATCHED', 'A fault is latched: CLEAR it first.'),
     (10, 'ESTOP_LATCHED', 'The emergency stop is latched: CLEAR it first.'),
@@ -132,7 +132,7 @@ REQUESTS = (
         ('motor', 'int', 0, 1, '', 'Echo.'),
         ('duty_pm', 'int', -1000, 1000, 'permille', 'Echo.'),
     )),
-    ('STOP', 0, 'Stop both motors (through the slew limit) and go IDLE; also disarms.', (), (
+    ('STOP', 0, 'Stop both motors (through the slew limit) and go IDLE (a latched FAULT or ESTOP stays); also disarms. A valve pulse already running ends on time.', (), (
         ('state', 'enum:states', 0, 8, '', 'State after the request.'),
     )),
     ('CLEAR', 0, 'Release a latched FAULT or ESTOP (motors stay off; the device goes IDLE).', (), (
@@ -196,7 +196,7 @@ REQUESTS = (
         ('rx_dropped', 'int', 0, 2147483647, '', 'Bytes lost to a full receive buffer (modulo 2^31).'),
         ('naks', 'int', 0, 2147483647, '', 'NAK replies sent (modulo 2^31).'),
         ('loop_overruns', 'int', 0, 2147483647, '', 'Control ticks that started late (modulo 2^31).'),
-        ('lease_expiries', 'int', 0, 2147483647, '', 'Times the host lease ran out (modulo 2^31).'),
+        ('lease_expiries', 'int', 0, 2147483647, '', 'Times the host lease ran out while the motors were driven, stopping them (modulo 2^31).'),
     )),
 )
 

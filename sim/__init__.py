@@ -28,14 +28,18 @@ __all__ = sorted(_EXPORTS)
 
 def __getattr__(name):
     if name in _EXPORTS:
-        value = getattr(importlib.import_module(f"spinrig.sim.{_EXPORTS[name]}"), name)
-    else:
-        try:
-            value = importlib.import_module(f"spinrig.sim.{name}")      # a submodule, e.g. sim.essay
-        except ModuleNotFoundError as exc:
-            if exc.name != f"spinrig.sim.{name}":
-                raise
-            raise AttributeError(f"module 'spinrig.sim' has no attribute {name!r}") from None
+        home = _EXPORTS[name]
+        module = importlib.import_module(f"spinrig.sim.{home}")
+        # bind all of that module's exports at once: importing spinrig.sim.aim sets sim.aim to the
+        # module, which would otherwise hide the function aim() after a first sim.Unreachable
+        globals().update({export: getattr(module, export) for export, where in _EXPORTS.items() if where == home})
+        return globals()[name]
+    try:
+        value = importlib.import_module(f"spinrig.sim.{name}")      # a submodule, e.g. sim.essay
+    except ModuleNotFoundError as exc:
+        if exc.name != f"spinrig.sim.{name}":
+            raise
+        raise AttributeError(f"module 'spinrig.sim' has no attribute {name!r}") from None
     globals()[name] = value
     return value
 

@@ -66,11 +66,6 @@ def acceleration_function(r_omega, c, g, co):
     return accel
 
 
-def acceleration(vx, vy, r_omega, c, g, co):
-    """(a_x, a_y) at one velocity; see acceleration_function."""
-    return acceleration_function(r_omega, c, g, co)(vx, vy)
-
-
 def drag_constant(rho, radius, mass):
     """c = rho A / (2 m) with A = pi R^2: acceleration per (speed^2 * coefficient)."""
     return rho * math.pi * radius * radius / (2.0 * mass)

@@ -52,6 +52,8 @@ def aim(distance_m, **options):
 
 
 def _bisect(f, low, high, f_low):
+    """Bisection, not scipy.optimize.brentq: importing scipy.optimize costs `rig aim` ~0.3 s, more
+    than the ~27 float predictions (~2 ms) this takes; and the essay's curve is a staircase."""
     while high - low > TOLERANCE_HZ:
         middle = 0.5 * (low + high)
         f_middle = f(middle)

@@ -45,7 +45,8 @@ def naive_distance(spin_hz, p, dt=1e-5):
     def acceleration_y(vx, vy, speed, cd, cl, sigma):
         return constant * speed * (sigma * cl * vx - cd * vy) - g
 
-    xs, ys, vxs, vys = [0.0], [p["height"]], [p["speed"]], [-p["launch_vy_per_hz"] * spin_hz]
+    kick = p["launch_vy_per_hz"] * spin_hz + p["launch_vy_per_hz2"] * spin_hz * abs(spin_hz)
+    xs, ys, vxs, vys = [0.0], [p["height"]], [p["speed"]], [-kick]
     omega = 2 * math.pi * spin_hz
     for flight in (1, 2):
         while True:
@@ -87,7 +88,8 @@ def accuracy(n=240, seed=2024):
     spins = np.linspace(-16, 16, n) + rng.uniform(-0.06, 0.06, n)
     jitter = {"mass": (0.055, 0.059), "radius": (0.032, 0.033), "rho": (1.0, 1.25), "height": (0.9, 1.1),
               "speed": (4.0, 6.0), "angle_deg": (-3.0, 3.0), "launch_vy_per_hz": (0.0, 0.06),
-              "e_y": (0.55, 0.65), "mu": (0.3, 0.7), "e_x": (0.0, 0.5), "k": (0.55, 0.67)}
+              "launch_vy_per_hz2": (0.0, 0.006), "e_y": (0.55, 0.65), "mu": (0.3, 0.7), "e_x": (0.0, 0.5),
+              "k": (0.55, 0.67)}
     lanes = {k: rng.uniform(a, b, n) for k, (a, b) in jitter.items()}
     worst = 0.0
     for i, model in enumerate(("slide", "roll", "grip")):

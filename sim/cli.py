@@ -226,9 +226,15 @@ def _fit_note(profile_name):
     if "loo_setting_rms_m" not in prov:
         return f"Profile {profile_name} records no fit."
     data = prov.get("source") or (f"session {prov['session']}" if "session" in prov else "its data")
+
+    def figures(over, fitted, held_out):        # a profile saved elsewhere may record only some
+        parts = [f"{text} {prov[key]:.3f} m" for text, key in (("RMS", fitted), ("leave-one-setting-out", held_out))
+                 if key in prov]
+        return f"{over}: {', '.join(parts)}"
+
     lines = [f"Profile {profile_name} was fitted to {data}:",
-             f"RMS over settings {prov['setting_rms_m']:.3f} m, leave-one-setting-out {prov['loo_setting_rms_m']:.3f} m",
-             f"per shot {prov['rms_m']:.3f} m, leave-one-setting-out {prov['loo_rms_m']:.3f} m"
+             figures("setting means", "setting_rms_m", "loo_setting_rms_m"),
+             figures("single shots", "rms_m", "loo_rms_m")
              + (f"; trials of one setting scatter by {prov['within_setting_sd_m']:.3f} m (sd)"
                 if "within_setting_sd_m" in prov else "")]
     table = prov.get("residuals", {})

@@ -150,8 +150,8 @@ def predict(spin_hz, *, trajectory=False, **params):
     """The essay program's result at `spin_hz` (negative = backspin) as a sim Prediction.
 
     Only the program's inputs count (USED: mass, radius, rho, g, height, speed, e_y, mu, k,
-    contact_time, on top of the essay's values); profiles, aero, angle_deg, e_x and
-    launch_vy_per_hz do not exist in the program and are ignored. At 0 Hz, where the program
+    contact_time, on top of the essay's values); profiles, aero, angle_deg, e_x and the launch
+    kicks launch_vy_per_hz(2) do not exist in the program and are ignored. At 0 Hz, where the program
     divides by zero, it gives the limit of vanishing spin (C_L = 0, C_D = 0.55, slide bounce).
     """
     from spinrig.sim.model import BounceVelocity, Prediction, Trajectory

@@ -75,7 +75,8 @@ def model_name(model, profile):
 def _simulate(spin, p, law, co, record=False):
     """(first contact x, second contact x, t1, t2, bounce velocities, R omega after, nodes).
 
-    Floats or arrays. Launch: v_x0 = speed cos(angle), v_y0 = speed sin(angle) - launch_vy_per_hz spin.
+    Floats or arrays. Launch: v_x0 = speed cos(angle),
+    v_y0 = speed sin(angle) - (launch_vy_per_hz + launch_vy_per_hz2 |spin|) spin.
     """
     radius, g = p["radius"], p["g"]
     c = drag_constant(p["rho"], radius, p["mass"])
@@ -87,7 +88,7 @@ def _simulate(spin, p, law, co, record=False):
         import numpy as np
         cos, sin = np.cos(angle), np.sin(angle)
     vx0 = p["speed"] * cos
-    vy0 = p["speed"] * sin - p["launch_vy_per_hz"] * spin
+    vy0 = p["speed"] * sin - (p["launch_vy_per_hz"] + p["launch_vy_per_hz2"] * abs(spin)) * spin
     nodes1, nodes2 = ([], []) if record else (None, None)
     x1, vx1, vy1, t1 = fly(0.0, p["height"], vx0, vy0, r_omega, c, g, co, radius, nodes=nodes1)
     vx2, vy2, r_omega2 = LAWS[law](vx1, vy1, r_omega, mu=p["mu"], e_y=p["e_y"], k=p["k"], g=g,

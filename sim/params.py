@@ -15,7 +15,8 @@ class Parameter:
 
 
 # Defaults: the essay's Appendix 1, except speed (its research question) and angle_deg, e_x,
-# launch_vy_per_hz (added by this project; zero/neutral so `physics` is the essay's model).
+# launch_vy_per_hz, launch_vy_per_hz2 (added by this project; zero/neutral so `physics` is the
+# essay's model).
 PARAMETERS = {p.name: p for p in (
     Parameter("mass", 0.0570, 0.0001, 0.01, 1.0, "kg", "ball mass"),
     Parameter("radius", 0.0325, 0.0001, 0.01, 0.15, "m", "ball radius"),
@@ -25,7 +26,9 @@ PARAMETERS = {p.name: p for p in (
     Parameter("speed", 5.0, 0.0, 0.5, 30.0, "m/s", "launch speed"),
     Parameter("angle_deg", 0.0, 0.0, -45.0, 45.0, "deg", "launch angle above horizontal"),
     Parameter("launch_vy_per_hz", 0.0, 0.0, -0.2, 0.2, "m/s/Hz",
-              "launcher's spin-dependent vertical kick: vy0 -= launch_vy_per_hz * spin"),
+              "launcher's vertical kick in proportion to spin: vy0 -= launch_vy_per_hz * spin"),
+    Parameter("launch_vy_per_hz2", 0.0, 0.0, -0.02, 0.02, "m/s/Hz^2",
+              "launcher's vertical kick growing as spin squared: vy0 -= launch_vy_per_hz2 * spin * |spin|"),
     Parameter("e_y", 0.604, 0.001, 0.05, 1.0, "", "vertical coefficient of restitution"),
     Parameter("mu", 0.654, 0.030, 0.0, 2.0, "", "coefficient of sliding friction"),
     Parameter("e_x", 0.0, 0.0, 0.0, 1.0, "", "horizontal COR of the `grip` law"),

@@ -46,21 +46,32 @@ def plot_trajectory(results, path, title=None):
     return path
 
 
-def plot_graph4(curves, path, measured=None, title=None):
+def plot_graph4(curves, path, measured=None, title=None, measured_label="essay Table 4", shots=None):
     """Distance to the second bounce vs spin (the essay's Graph 4).
 
-    curves: {label: (spins, distances)}; a jump larger than 0.5 m is drawn as a gap.
-    measured: Table 4 rows (spin_hz, spin_unc_hz, distance_m, distance_unc_m) drawn with error bars,
-    red for topspin and blue for backspin as in the essay.
+    curves: {label: (spins, distances)}, drawn in colours the measurements do not use (green
+    first, as the essay drew its theory); a jump larger than 0.5 m is drawn as a gap.
+    measured: per-setting means (spin_hz, spin_unc_hz, distance_m, distance_unc_m: Table 4's
+    rows, or a session's) with their (max - min)/2 error bars, red for topspin and blue for
+    backspin as in the essay; measured_label says whose they are in the legend.
+    shots: single trials (spin_hz, distance_m), drawn as faint dots behind the means.
+    A row's or shot's setting_hz, when it has one, decides its colour (a 0 Hz setting's
+    measured spin can be a hair off zero). With measurements the distance axis is zoomed onto
+    them, and a curve that leaves the window says how far it goes.
     """
     import numpy as np
     plt = _pyplot()
+    colours = ("tab:green", "tab:orange", "tab:purple", "tab:brown", "tab:gray", "tab:olive")
+    styles = ("-", "--", "-.", ":")
+    senses = (("topspin", "tab:red", lambda hz: hz > 0), ("backspin", "tab:blue", lambda hz: hz < 0),
+              ("no spin", "black", lambda hz: hz == 0))
+    measured, shots = list(measured or ()), list(shots or ())
     fig, ax = plt.subplots(figsize=(10, 6), layout="constrained")
-    styles = ["-", "--", "-.", ":"]
     window = None
     if measured:       # keep the measurements readable; curves beyond them are marked off scale
-        window = (min(m.distance_m - m.distance_unc_m for m in measured) - 0.4,
-                  max(m.distance_m + m.distance_unc_m for m in measured) + 0.5)
+        low = [m.distance_m - m.distance_unc_m for m in measured] + [s.distance_m for s in shots]
+        high = [m.distance_m + m.distance_unc_m for m in measured] + [s.distance_m for s in shots]
+        window = (min(low) - 0.4, max(high) + 0.5)
     for i, (label, (spins, distances)) in enumerate(curves.items()):
         spins, distances = np.asarray(spins, float), np.asarray(distances, float)
         if window and (distances.min() < window[0] or distances.max() > window[1]):
@@ -68,17 +79,22 @@ def plot_graph4(curves, path, measured=None, title=None):
                 f" (off scale: down to {distances.min():.1f} m)"
         jumps = np.nonzero(np.abs(np.diff(distances)) > 0.5)[0] + 1
         spins, distances = np.insert(spins, jumps, np.nan), np.insert(distances, jumps, np.nan)
-        ax.plot(spins, distances, styles[i % len(styles)], lw=2, label=label)
+        ax.plot(spins, distances, styles[i % len(styles)], color=colours[i % len(colours)], lw=2, label=label)
     if window:
         ax.set_ylim(*window)
-    if measured:
-        for kind, color, rows in (("topspin", "tab:red", [m for m in measured if m.spin_hz > 0]),
-                                   ("backspin", "tab:blue", [m for m in measured if m.spin_hz < 0]),
-                                   ("no spin", "black", [m for m in measured if m.spin_hz == 0])):
-            if rows:
-                ax.errorbar([m.spin_hz for m in rows], [m.distance_m for m in rows],
-                            xerr=[m.spin_unc_hz for m in rows], yerr=[m.distance_unc_m for m in rows],
-                            fmt="o", color=color, ms=7, capsize=4, label=f"measured, {kind} (essay Table 4)")
+
+    def setting(item):
+        return getattr(item, "setting_hz", item.spin_hz)
+    for kind, color, belongs in senses:
+        dots = [s for s in shots if belongs(setting(s))]
+        if dots:
+            ax.plot([s.spin_hz for s in dots], [s.distance_m for s in dots], ".", color=color, alpha=0.35, ms=6)
+        rows = [m for m in measured if belongs(setting(m))]
+        if rows:
+            ax.errorbar([m.spin_hz for m in rows], [m.distance_m for m in rows],
+                        xerr=[m.spin_unc_hz for m in rows], yerr=[m.distance_unc_m for m in rows],
+                        fmt="o", color=color, ms=7, capsize=4,
+                        label=f"measured mean ± (max-min)/2, {kind} ({measured_label})")
     ax.axvline(0, color="0.6", lw=0.8)
     ax.set_xlabel("spin (Hz)   negative = backspin, positive = topspin")
     ax.set_ylabel("distance to the second bounce (m)")

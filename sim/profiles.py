@@ -15,7 +15,6 @@ from dataclasses import dataclass, field
 import os
 from pathlib import Path
 import re
-import tempfile
 import tomllib
 
 from spinrig.sim import params as P
@@ -98,11 +97,8 @@ def _read(path, source):
         raise ProfileError(f"cannot read profile {path}: {exc}") from None
     head = doc.get("profile", {})
     try:
-        values = {name: P.check(name, value) for name, value in doc.get("params", {}).items()}
-        spread = {P.require_name(name): float(value) for name, value in doc.get("uncertainty", {}).items()}
         model = head.get("model")
-        if model is not None and model not in MODELS:
-            raise ValueError(f"model {model!r} is not one of {', '.join(MODELS)}")
+        values, spread = _checked(doc.get("params", {}), doc.get("uncertainty", {}), model)
     except (ValueError, TypeError, AttributeError) as exc:
         raise ProfileError(f"profile {path}: {exc}") from None
     return Profile(name=head.get("name", path.stem), description=head.get("description", ""),
@@ -111,14 +107,19 @@ def _read(path, source):
                    source=source)
 
 
+def _checked(params, uncertainty, model):
+    """(params, uncertainty) as floats after checking names, ranges and the model; ValueError if not."""
+    if model is not None and model not in MODELS:
+        raise ValueError(f"model {model!r} is not one of {', '.join(MODELS)}")
+    return ({name: P.check(name, value) for name, value in params.items()},
+            {P.require_name(name): float(value) for name, value in uncertainty.items()})
+
+
 def profile_document(name, params, *, description, model=None, provenance=None,
                      uncertainty=None, correlation=None):
     """The TOML document (nested dicts) of a profile, after checking every value."""
-    if model is not None and model not in MODELS:
-        raise ProfileError(f"model {model!r} is not one of {', '.join(MODELS)}")
     try:
-        values = {k: P.check(k, v) for k, v in params.items()}
-        spread = {P.require_name(k): float(v) for k, v in (uncertainty or {}).items()}
+        values, spread = _checked(params, uncertainty or {}, model)
     except (ValueError, TypeError) as exc:
         raise ProfileError(f"profile {name!r}: {exc}") from None
     doc = {"profile": {"name": name, "description": description}}
@@ -149,16 +150,19 @@ def save_user_profile(name, params, *, description, model=None, provenance=None,
 
 
 def write_atomically(path, text):
+    """Write `text` to `path` through a same-folder temp file and a rename (a reader never sees
+    half a file). The file gets the permissions of a plain open(), 0o666 less the umask:
+    tempfile's private 0o600 would leave the shipped rig.toml unreadable to other users."""
     path.parent.mkdir(parents=True, exist_ok=True)
-    handle = tempfile.NamedTemporaryFile("w", encoding="utf-8", dir=path.parent, prefix=f".{path.name}.",
-                                         suffix=".tmp", delete=False)
+    temp = path.with_name(f".{path.name}.{os.getpid()}.{os.urandom(4).hex()}.tmp")
+    descriptor = os.open(temp, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o666)
     try:
-        with handle:
+        with open(descriptor, "w", encoding="utf-8") as handle:
             handle.write(text)
             handle.flush()
             os.fsync(handle.fileno())
-        os.replace(handle.name, path)
+        os.replace(temp, path)
     except BaseException:
-        Path(handle.name).unlink(missing_ok=True)
+        temp.unlink(missing_ok=True)
         raise
     return path

@@ -61,7 +61,8 @@ def distance(spin_hz, p, model="slide", aero="stepanek"):
     omega = 2 * math.pi * spin_hz
     angle = math.radians(p["angle_deg"])
     vx0 = p["speed"] * math.cos(angle)
-    vy0 = p["speed"] * math.sin(angle) - p["launch_vy_per_hz"] * spin_hz
+    kick = p["launch_vy_per_hz"] * spin_hz + p["launch_vy_per_hz2"] * spin_hz * abs(spin_hz)
+    vy0 = p["speed"] * math.sin(angle) - kick
     x1, vx1, vy1, _ = flight(0.0, p["height"], vx0, vy0, omega, p, aero)
     vx2, vy2, omega2 = bounce(vx1, vy1, omega, p, model)
     x2, _, _, _ = flight(x1, p["radius"], vx2, vy2, omega2, p, aero)

@@ -19,9 +19,10 @@ void config_changed() {
   link_set_tel_period((uint16_t)config.get(CFG_TEL_MS));
 }
 
-// Config may change only while nothing turns and no save is writing the EEPROM image.
+// Config may change only while nothing moves (motors off, valve shut) and no save is writing
+// the EEPROM image.
 uint8_t config_locked() {
-  return (!rig.motors_off() || config.saving()) ? PROTO_ERR_WRONG_STATE : 0;
+  return (!rig.at_rest() || config.saving()) ? PROTO_ERR_WRONG_STATE : 0;
 }
 
 uint8_t hello(const int32_t *, uint32_t, int32_t *reply) {
@@ -134,8 +135,8 @@ uint8_t counters(const int32_t *, uint32_t, int32_t *reply) {
   return 0;
 }
 
-// Indexed by PROTO_REQ_*.
-const Handler HANDLERS[PROTO_REQ_COUNT] = {
+// Indexed by PROTO_REQ_*; in flash, like the spec's tables.
+const Handler HANDLERS[PROTO_REQ_COUNT] PROTO_PGM = {
     hello, ping, spin, motor, stop, clear, status, arm, fire,
     cfg_get, cfg_set, cfg_list, cfg_save, cfg_reset, tel_rate, counters,
 };
@@ -153,7 +154,9 @@ bool range_checked_by_handler(uint8_t msg) {
 
 uint8_t command_run(const frame_request_t *req, uint32_t now_ms, int32_t *reply) {
   if (!range_checked_by_handler(req->msg) && frame_first_bad_arg(req) >= 0) return PROTO_ERR_OUT_OF_RANGE;
-  return HANDLERS[req->msg](req->args, now_ms, reply);
+  Handler handler;
+  PROTO_PGM_COPY(&handler, &HANDLERS[req->msg], sizeof handler);
+  return handler(req->args, now_ms, reply);
 }
 
 uint8_t command_poll(int32_t *reply) {

@@ -3,7 +3,10 @@
 //
 // Transmit policy: replies and events must go out, telemetry may not. The board's TX queue
 // (RIG_UART_TX_SIZE) is sized so that TEL, sent only while RIG_TX_RESERVE bytes stay free after
-// it, never keeps a reply or an event waiting. The wait loop in send() is a backstop only.
+// it, never keeps a reply or an event waiting. The wait loop in send() is a backstop only, and a
+// bounded one: the transmit interrupt frees a byte every 87 µs, so a frame (at most 128 bytes)
+// waits at most 11 ms, far inside the watchdog's 120 ms; the E-stop byte still gets through the
+// receive ring meanwhile (uart.cpp) and acts as soon as the wait ends.
 #include "link.h"
 
 #include "commands.h"
@@ -42,7 +45,6 @@ uint8_t holding;
 uint8_t event_seq;
 uint16_t tel_period_ms;
 uint32_t tel_last_ms;
-uint32_t last_request_ms;
 uint32_t naks;
 
 void send(const char *line, uint8_t len) {
@@ -78,9 +80,8 @@ void release_events() {
   held_count = 0;
 }
 
-void run_request(const frame_request_t &req, uint32_t now_ms) {
-  rig.renew_lease(now_ms);
-  last_request_ms = now_ms;
+void run_request(const frame_request_t &req, uint32_t now_ms, uint32_t now_us) {
+  rig.renew_lease(now_us);
   bool same_as_last = last_reply.valid && last_reply.seq == req.seq && last_reply.crc == req.crc;
   if (same_as_last) return send_reply(last_reply);
   if (deferred.valid && deferred.seq == req.seq && deferred.crc == req.crc) return;  // still busy
@@ -113,7 +114,7 @@ void link_init(uint16_t tel_ms, uint32_t now_ms) {
   tel_last_ms = now_ms;
 }
 
-void link_rx_byte(uint8_t byte, uint32_t now_ms) {
+void link_rx_byte(uint8_t byte, uint32_t now_ms, uint32_t now_us) {
   frame_request_t req;
   uint8_t code;
   int16_t seq;
@@ -122,7 +123,7 @@ void link_rx_byte(uint8_t byte, uint32_t now_ms) {
       rig.estop(now_ms);
       break;
     case FRAME_REQUEST:
-      run_request(req, now_ms);
+      run_request(req, now_ms, now_us);
       break;
     case FRAME_ERROR:
       if (seq >= 0) {
@@ -140,7 +141,7 @@ void link_rx_byte(uint8_t byte, uint32_t now_ms) {
 
 void link_poll(uint32_t now_ms) {
   // A host silent for a lease is gone: a frame that looks like its last one is a new request.
-  if (now_ms - last_request_ms >= (uint32_t)config.get(CFG_LEASE_MS)) last_reply.valid = 0;
+  if (rig.lease_lapsed()) last_reply.valid = 0;
   if (deferred.valid) {
     Reply r;
     uint8_t code = command_poll(r.fields);

@@ -8,7 +8,7 @@
 #include "frame.h"
 
 void link_init(uint16_t tel_ms, uint32_t now_ms);
-void link_rx_byte(uint8_t byte, uint32_t now_ms);
+void link_rx_byte(uint8_t byte, uint32_t now_ms, uint32_t now_us);
 void link_poll(uint32_t now_ms);
 
 // An event; while a request runs, events wait until its reply is out.

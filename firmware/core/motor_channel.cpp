@@ -19,6 +19,8 @@ static_assert(CFG_FF_SLOPE_A_FWD == CFG_FF_OFFSET_A_FWD + 1 && CFG_FF_OFFSET_A_R
               CFG_FF_SLOPE_A_REV == CFG_FF_OFFSET_A_FWD + 3 && CFG_FF_OFFSET_B_FWD == CFG_FF_OFFSET_A_FWD + 4 &&
               CFG_FF_SLOPE_B_REV == CFG_FF_OFFSET_B_FWD + 3, "feed-forward keys: A fwd, A rev, B fwd, B rev");
 
+static_assert(RIG_TICK_MS * RIG_TICK_HZ == 1000, "the tick is a whole number of milliseconds");
+
 void MotorChannel::configure(uint8_t motor, const ConfigStore &cfg) {
   motor_ = motor;
   // Each motor's four feed-forward keys: offset and slope forward, then in reverse.
@@ -30,9 +32,9 @@ void MotorChannel::configure(uint8_t motor, const ConfigStore &cfg) {
   pi_.kp = (uint16_t)cfg.get(CFG_KP);
   pi_.ki = (uint16_t)cfg.get(CFG_KI);
   pi_.b_pm = (uint16_t)cfg.get(CFG_SP_WEIGHT_PM);
-  slew_step_ppm_ = cfg.get(CFG_SLEW_PM_S) * 1000 / RIG_TICK_HZ;
+  slew_step_ppm_ = cfg.get(CFG_SLEW_PM_S) * RIG_TICK_MS;  // ‰/s · 1000 ppm/‰ · (RIG_TICK_MS / 1000) s
   max_mhz_ = (uint32_t)cfg.get(CFG_MAX_MHZ);
-  stall_ticks_ = (uint16_t)(cfg.get(CFG_STALL_MS) * RIG_TICK_HZ / 1000);
+  stall_ticks_ = (uint16_t)((uint16_t)cfg.get(CFG_STALL_MS) / RIG_TICK_MS);
   uint8_t ppr = (uint8_t)cfg.get(CFG_ENC_PPR);
   closed_loop_ = ppr > 0;
   estimator_.reset(ppr);

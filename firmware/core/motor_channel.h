@@ -7,6 +7,7 @@
 #include "config_store.h"
 #include "feed_forward.h"
 #include "pi_controller.h"
+#include "protocol_gen.h"
 #include "slew_limiter.h"
 #include "speed_estimator.h"
 
@@ -18,8 +19,12 @@ class MotorChannel {
     SPEED,     // hold a speed (goal in mHz, own frame): PI + feed-forward, or feed-forward alone
     MANUAL,    // hold a duty (goal in ppm, own frame)
   };
-  // Fault findings of one tick (the rig turns them into PROTO_FAULT_*_A/_B bits).
-  enum Fault : uint8_t { FAULT_ENCODER = 1, FAULT_STALL = 2, FAULT_OVERSPEED = 4 };
+  // Fault findings of one tick, as motor A's PROTO_FAULT_* bits (the rig moves them for B).
+  enum Fault : uint8_t {
+    FAULT_ENCODER = PROTO_FAULT_ENCODER_A,
+    FAULT_STALL = PROTO_FAULT_STALL_A,
+    FAULT_OVERSPEED = PROTO_FAULT_OVERSPEED_A,
+  };
 
   // Reads this motor's keys (motor 0 = A, 1 = B) and resets all state: only while it is off.
   void configure(uint8_t motor, const ConfigStore &cfg);

@@ -106,7 +106,7 @@
 #define PROTO_ERR_BAD_ARGUMENT     4                         // Wrong number of arguments for this request.
 #define PROTO_ERR_OUT_OF_RANGE     5                         // An argument is outside its documented range.
 #define PROTO_ERR_WRONG_STATE      6                         // Not allowed in the current state (e.g. CFG_SET while motors run, ARM when not READY).
-#define PROTO_ERR_NOT_ARMED        7                         // FIRE without a live ARM (never armed, expired, or disarmed by drift).
+#define PROTO_ERR_NOT_ARMED        7                         // FIRE while READY without a live ARM (never armed, expired, or a drift disarmed it), or while the previous shot is still in FIRE.
 #define PROTO_ERR_NOT_READY        8                         // ARM or FIRE while the motors are not READY.
 #define PROTO_ERR_FAULT_LATCHED    9                         // A fault is latched: CLEAR it first.
 #define PROTO_ERR_ESTOP_LATCHED    10                        // The emergency stop is latched: CLEAR it first.
@@ -121,7 +121,7 @@
 #define PROTO_REQ_PING       1                               // Keepalive: renews the host lease (any valid frame does).
 #define PROTO_REQ_SPIN       2                               // Set the ball spin target; both motors are driven (per-motor direction from invert_a/b).
 #define PROTO_REQ_MOTOR      3                               // Diagnostics: raw duty for one motor, sign = direction in the motor's own frame (enters MANUAL).
-#define PROTO_REQ_STOP       4                               // Stop both motors (through the slew limit) and go IDLE; also disarms.
+#define PROTO_REQ_STOP       4                               // Stop both motors (through the slew limit) and go IDLE (a latched FAULT or ESTOP stays); also disarms. A valve pulse already running ends on time.
 #define PROTO_REQ_CLEAR      5                               // Release a latched FAULT or ESTOP (motors stay off; the device goes IDLE).
 #define PROTO_REQ_STATUS     6                               // Current state, flags, faults, target and measured speeds, duties.
 #define PROTO_REQ_ARM        7                               // Arm the launcher; only from READY. Expires after arm_ms or when the speeds drift out.
@@ -206,7 +206,7 @@
 #define PROTO_REPLY_COUNTERS_RX_DROPPED      4               // Bytes lost to a full receive buffer (modulo 2^31).
 #define PROTO_REPLY_COUNTERS_NAKS            5               // NAK replies sent (modulo 2^31).
 #define PROTO_REPLY_COUNTERS_LOOP_OVERRUNS   6               // Control ticks that started late (modulo 2^31).
-#define PROTO_REPLY_COUNTERS_LEASE_EXPIRIES  7               // Times the host lease ran out (modulo 2^31).
+#define PROTO_REPLY_COUNTERS_LEASE_EXPIRIES  7               // Times the host lease ran out while the motors were driven, stopping them (modulo 2^31).
 
 // ---- Events: index into proto_events
 #define PROTO_EVT_BOOT   0                                   // Sent once after every reset, before anything else.
@@ -375,7 +375,7 @@
   X(4, BAD_ARGUMENT, "Wrong number of arguments for this request.") \
   X(5, OUT_OF_RANGE, "An argument is outside its documented range.") \
   X(6, WRONG_STATE, "Not allowed in the current state (e.g. CFG_SET while motors run, ARM when not READY).") \
-  X(7, NOT_ARMED, "FIRE without a live ARM (never armed, expired, or disarmed by drift).") \
+  X(7, NOT_ARMED, "FIRE while READY without a live ARM (never armed, expired, or a drift disarmed it), or while the previous shot is still in FIRE.") \
   X(8, NOT_READY, "ARM or FIRE while the motors are not READY.") \
   X(9, FAULT_LATCHED, "A fault is latched: CLEAR it first.") \
   X(10, ESTOP_LATCHED, "The emergency stop is latched: CLEAR it first.") \

@@ -3,7 +3,10 @@
 //
 // Safety lives in the commands: every refusal is decided here, not by the host. FAULT and
 // ESTOP open the bridges at once and stay until CLEAR; the lease does the same when the host
-// goes quiet while anything is driven. STOP ramps down through the slew limit.
+// goes quiet while anything is driven. What opens the bridges at once also shuts the valve at
+// once. STOP ramps down through the slew limit and lets a running valve pulse end on time: a
+// pulse cut short half-strokes the cylinder and leaves the ball somewhere between the still
+// turning half-spheres, while the full pulse completes a shot that has already begun.
 #include "rig.h"
 
 #include "core.h"
@@ -12,28 +15,26 @@
 #include "link.h"
 #include "protocol_gen.h"
 
-// One fault bit per motor: the B bit is the A bit shifted by one.
+// One fault bit per motor: the B bit is the A bit shifted by one, so a channel's findings (in
+// A bits, MotorChannel::Fault) become motor B's with one shift.
 static_assert(PROTO_FAULT_ENCODER_B == PROTO_FAULT_ENCODER_A << 1 &&
               PROTO_FAULT_STALL_B == PROTO_FAULT_STALL_A << 1 &&
               PROTO_FAULT_OVERSPEED_B == PROTO_FAULT_OVERSPEED_A << 1, "fault bit layout");
+static_assert(RIG_MOTOR_A == 0 && RIG_MOTOR_B == 1 && RIG_MOTORS == 2, "motors A and B");
+// Per-motor fields on the wire: B's right after A's.
+static_assert(PROTO_EVT_SHOT_MEAS_B_MHZ == PROTO_EVT_SHOT_MEAS_A_MHZ + 1 &&
+              PROTO_REC_STATUS_MEAS_B_MHZ == PROTO_REC_STATUS_MEAS_A_MHZ + 1 &&
+              PROTO_REC_STATUS_DUTY_B_PM == PROTO_REC_STATUS_DUTY_A_PM + 1, "A, B field order");
 
 static uint8_t motor_fault_bits(uint8_t found, uint8_t motor) {
-  uint8_t bits = 0;
-  if (found & MotorChannel::FAULT_ENCODER) bits |= (uint8_t)(PROTO_FAULT_ENCODER_A << motor);
-  if (found & MotorChannel::FAULT_STALL) bits |= (uint8_t)(PROTO_FAULT_STALL_A << motor);
-  if (found & MotorChannel::FAULT_OVERSPEED) bits |= (uint8_t)(PROTO_FAULT_OVERSPEED_A << motor);
-  return bits;
+  return motor == RIG_MOTOR_A ? found : (uint8_t)(found << 1);
 }
 
 void Rig::init() {
-  state_ = PROTO_STATE_BOOT;
-  faults_ = 0;
-  spin_mhz_ = 0;
-  shots_ = 0;
-  lease_expiries_ = 0;
-  last_frame_ms_ = state_since_ms_ = tol_since_ms_ = 0;
-  drift_ticks_ = in_tol_ = 0;
-  valve_pin_ = 0;
+  // Everything starts at zero: BOOT, no faults, no target, valve shut, every clock at 0; the
+  // channels, the valve pin and the lease come from the config.
+  static_assert(PROTO_STATE_BOOT == 0, "BOOT is the zero state");
+  *this = Rig();
   configure();
 }
 
@@ -47,6 +48,7 @@ void Rig::configure() {
   uint8_t pin = (uint8_t)config.get(CFG_VALVE_PIN);
   if (pin != valve_pin_ || state_ == PROTO_STATE_BOOT) hal_valve_config(pin);
   valve_pin_ = pin;
+  lease_us_ = (uint32_t)config.get(CFG_LEASE_MS) * 1000;
 }
 
 bool Rig::inverted(uint8_t motor) const {
@@ -80,10 +82,10 @@ bool Rig::driving() const {
   return motor_[RIG_MOTOR_A].duty_ppm() != 0 || motor_[RIG_MOTOR_B].duty_ppm() != 0;
 }
 
-bool Rig::motors_off() const {
+bool Rig::at_rest() const {
   bool resting = state_ == PROTO_STATE_IDLE || state_ == PROTO_STATE_FAULT ||
                  state_ == PROTO_STATE_ESTOP || state_ == PROTO_STATE_BOOT;
-  return resting && !driving();
+  return resting && !driving() && !valve_open_;
 }
 
 void Rig::enter(uint8_t state, uint8_t reason, uint32_t now_ms) {
@@ -98,7 +100,12 @@ void Rig::enter(uint8_t state, uint8_t reason, uint32_t now_ms) {
 
 void Rig::all_off() {
   for (uint8_t m = 0; m < RIG_MOTORS; m++) motor_[m].off();
+  close_valve();
+}
+
+void Rig::close_valve() {
   hal_valve_write(0);
+  valve_open_ = 0;
 }
 
 void Rig::latch(uint8_t bits, int8_t motor, int32_t value, uint32_t now_ms) {
@@ -137,8 +144,7 @@ uint8_t Rig::manual(uint8_t motor, int32_t duty_pm, uint32_t now_ms) {
 
 void Rig::stop(uint32_t now_ms) {
   if (refuse_when_latched() || state_ == PROTO_STATE_BOOT) return;  // already off
-  hal_valve_write(0);
-  spin_mhz_ = 0;
+  spin_mhz_ = 0;  // a valve pulse in progress is left to poll(), which ends it on time
   enter(PROTO_STATE_IDLE, PROTO_REASON_COMMAND, now_ms);
 }
 
@@ -166,10 +172,11 @@ uint8_t Rig::fire(uint32_t now_ms, int32_t *shot, int32_t *valve_ms) {
   int32_t fields[PROTO_EVT_NFIELDS_SHOT];  // the speeds at the instant the valve opens
   fields[PROTO_EVT_SHOT_SHOT] = *shot = ++shots_;
   fields[PROTO_EVT_SHOT_SPIN_MHZ] = spin_mhz_;
-  fields[PROTO_EVT_SHOT_MEAS_A_MHZ] = spin_frame_mhz(RIG_MOTOR_A);
-  fields[PROTO_EVT_SHOT_MEAS_B_MHZ] = spin_frame_mhz(RIG_MOTOR_B);
+  for (uint8_t m = 0; m < RIG_MOTORS; m++) fields[PROTO_EVT_SHOT_MEAS_A_MHZ + m] = spin_frame_mhz(m);
   fields[PROTO_EVT_SHOT_VALVE_MS] = *valve_ms = valve_pin_ ? config.get(CFG_VALVE_MS) : 0;
   hal_valve_write(1);
+  valve_open_ = valve_pin_ != 0;
+  fired_ms_ = now_ms;
   enter(PROTO_STATE_FIRE, PROTO_REASON_COMMAND, now_ms);
   link_event(PROTO_EVT_SHOT, fields, PROTO_EVT_NFIELDS_SHOT);
   return 0;
@@ -181,7 +188,10 @@ void Rig::estop(uint32_t now_ms) {
   if (state_ != PROTO_STATE_ESTOP) enter(PROTO_STATE_ESTOP, PROTO_REASON_ESTOP, now_ms);
 }
 
-void Rig::renew_lease(uint32_t now_ms) { last_frame_ms_ = now_ms; }
+void Rig::renew_lease(uint32_t now_us) {
+  lease_renewed_us_ = now_us;
+  lease_lapsed_ = 0;
+}
 
 void Rig::tick(uint32_t now_ms, uint32_t now_us, const EncoderSnapshot snaps[RIG_MOTORS]) {
   MotorChannel::Mode mode = MotorChannel::SPEED;
@@ -239,20 +249,24 @@ void Rig::supervise(uint32_t now_ms) {
   }
 }
 
-void Rig::poll(uint32_t now_ms) {
-  if (driving() && now_ms - last_frame_ms_ >= (uint32_t)config.get(CFG_LEASE_MS)) {
+void Rig::poll(uint32_t now_ms, uint32_t now_us) {
+  // The µs clock counts in 4 µs steps (micros()), so "more than lease_us_" on it means at least
+  // lease_ms of real silence after the frame: the lease never runs out early. (millis() lags
+  // real time by up to 2 ms and could not promise that.) Latched, so the µs clock's wrap after
+  // 71 minutes of silence cannot revive it.
+  if (now_us - lease_renewed_us_ > lease_us_) lease_lapsed_ = 1;
+  if (lease_lapsed_ && driving()) {
     all_off();
     spin_mhz_ = 0;
     lease_expiries_++;
     if (state_ != PROTO_STATE_IDLE) enter(PROTO_STATE_IDLE, PROTO_REASON_LEASE_EXPIRED, now_ms);
   }
-  if (state_ == PROTO_STATE_FIRE) {
-    uint32_t window = valve_pin_ ? (uint32_t)config.get(CFG_VALVE_MS) : RIG_MANUAL_FIRE_MS;
-    if (now_ms - state_since_ms_ >= window) {
-      hal_valve_write(0);
-      bool ready = in_tol_ || !motor_[RIG_MOTOR_A].closed_loop();
-      enter(ready ? PROTO_STATE_READY : PROTO_STATE_SPINUP, PROTO_REASON_SHOT_DONE, now_ms);
-    }
+  if (valve_open_ && now_ms - fired_ms_ >= (uint32_t)config.get(CFG_VALVE_MS)) close_valve();
+  // FIRE ends with the valve pulse, or without a valve when the operator's window has passed.
+  if (state_ == PROTO_STATE_FIRE && !valve_open_ &&
+      (valve_pin_ || now_ms - state_since_ms_ >= RIG_MANUAL_FIRE_MS)) {
+    bool ready = in_tol_ || !motor_[RIG_MOTOR_A].closed_loop();
+    enter(ready ? PROTO_STATE_READY : PROTO_STATE_SPINUP, PROTO_REASON_SHOT_DONE, now_ms);
   }
 }
 
@@ -265,10 +279,10 @@ void Rig::status(int32_t *fields) const {
   fields[PROTO_REC_STATUS_FLAGS] = flags;
   fields[PROTO_REC_STATUS_FAULTS] = faults_;
   fields[PROTO_REC_STATUS_SPIN_MHZ] = spin_mhz_;
-  fields[PROTO_REC_STATUS_MEAS_A_MHZ] = spin_frame_mhz(RIG_MOTOR_A);
-  fields[PROTO_REC_STATUS_MEAS_B_MHZ] = spin_frame_mhz(RIG_MOTOR_B);
-  fields[PROTO_REC_STATUS_DUTY_A_PM] = motor_[RIG_MOTOR_A].duty_ppm() / 1000;
-  fields[PROTO_REC_STATUS_DUTY_B_PM] = motor_[RIG_MOTOR_B].duty_ppm() / 1000;
+  for (uint8_t m = 0; m < RIG_MOTORS; m++) {
+    fields[PROTO_REC_STATUS_MEAS_A_MHZ + m] = spin_frame_mhz(m);
+    fields[PROTO_REC_STATUS_DUTY_A_PM + m] = motor_[m].duty_ppm() / 1000;
+  }
 }
 
 uint8_t Rig::caps() const {

@@ -15,7 +15,7 @@ class Rig {
   void init();
   // BOOT -> IDLE (after the BOOT event went out).
   void start(uint32_t now_ms);
-  // Re-reads the config into the channels and the valve pin; only while motors_off().
+  // Re-reads the config into the channels, the valve pin and the lease; only while at_rest().
   void configure();
 
   // Commands: 0 when done, else the PROTO_ERR_* code to NAK with.
@@ -26,13 +26,16 @@ class Rig {
   uint8_t arm(uint32_t now_ms);
   uint8_t fire(uint32_t now_ms, int32_t *shot, int32_t *valve_ms);
   void estop(uint32_t now_ms);         // the E-stop byte: acts before returning
-  void renew_lease(uint32_t now_ms);   // any valid frame
+  void renew_lease(uint32_t now_us);   // any accepted frame, stamped once its last byte was read
 
   void tick(uint32_t now_ms, uint32_t now_us, const EncoderSnapshot snaps[RIG_MOTORS]);
-  void poll(uint32_t now_ms);          // every main-loop pass: lease, valve pulse end
+  void poll(uint32_t now_ms, uint32_t now_us);  // every main-loop pass: lease, valve pulse end
 
   uint8_t state() const { return state_; }
-  bool motors_off() const;
+  // Nothing moves: motors off and the valve shut (config may change).
+  bool at_rest() const;
+  // No accepted frame for more than lease_ms since the last one; until the next one.
+  bool lease_lapsed() const { return lease_lapsed_; }
   void status(int32_t *fields) const;  // PROTO_REC_STATUS_NFIELDS values
   uint8_t caps() const;                // PROTO_CAP_* bits
   uint32_t lease_expiries() const { return lease_expiries_; }
@@ -45,6 +48,7 @@ class Rig {
   int32_t worst_error_mhz() const;
   void enter(uint8_t state, uint8_t reason, uint32_t now_ms);
   void all_off();
+  void close_valve();
   void latch(uint8_t bits, int8_t motor, int32_t value, uint32_t now_ms);
   void supervise(uint32_t now_ms);
   uint8_t refuse_when_latched() const;
@@ -53,7 +57,9 @@ class Rig {
   int32_t spin_mhz_;
   uint32_t state_since_ms_;
   uint32_t tol_since_ms_;
-  uint32_t last_frame_ms_;
+  uint32_t fired_ms_;          // when the valve last opened
+  uint32_t lease_renewed_us_;
+  uint32_t lease_us_;
   uint32_t lease_expiries_;
   uint16_t shots_;
   uint8_t state_;
@@ -61,6 +67,8 @@ class Rig {
   uint8_t drift_ticks_;
   uint8_t valve_pin_;
   uint8_t in_tol_;
+  uint8_t valve_open_;
+  uint8_t lease_lapsed_;
   int32_t manual_ppm_[RIG_MOTORS];
 };
 

@@ -14,6 +14,7 @@
 
 // ---- control loop
 #define RIG_TICK_HZ 250               // control rate; the Uno's Timer2 divides 16 MHz / 256 / 250
+#define RIG_TICK_MS (1000 / RIG_TICK_HZ)  // whole milliseconds per tick (checked in motor_channel.cpp)
 #define RIG_DUTY_FULL 1000000L        // duty unit inside the firmware: ppm of full scale (wire: permille)
 
 // ---- speed measurement (single-channel encoders, rising edges)

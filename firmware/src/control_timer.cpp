@@ -5,6 +5,7 @@
 // when loop() picks it up late: a whole tick missed, or more than half a period after it fell due.
 #include <avr/interrupt.h>
 #include <avr/io.h>
+#include <util/atomic.h>
 
 #include "board.h"
 #include "fw_defaults.h"
@@ -29,11 +30,12 @@ void control_timer_init(void) {
 }
 
 uint8_t control_timer_take(void) {
-  cli();
-  uint8_t n = pending;
-  pending = 0;
-  uint8_t late = TCNT2 > TICK_OCR / 2;
-  sei();
+  uint8_t n, late;
+  ATOMIC_BLOCK(ATOMIC_RESTORESTATE) {  // the count and the timer's phase from the same instant
+    n = pending;
+    pending = 0;
+    late = TCNT2 > TICK_OCR / 2;
+  }
   if (n > 1) overruns += n - 1;
   else if (n == 1 && late) overruns++;
   return n;

@@ -20,9 +20,12 @@ void setup() {
 }
 
 void loop() {
+  // At most a ring's worth of bytes per pass: a flood of requests, each slower to answer than
+  // to receive, must not starve the control tick (and with it the watchdog).
   int16_t byte;
-  while ((byte = uart_read()) >= 0) core_rx_byte((uint8_t)byte, millis());
-  core_poll(millis());
+  for (uint8_t n = 0; n < RIG_UART_RX_SIZE && (byte = uart_read()) >= 0; n++)
+    core_rx_byte((uint8_t)byte, millis(), micros());
+  core_poll(millis(), micros());
   if (control_timer_take()) {
     EncoderSnapshot snaps[RIG_MOTORS];
     encoders_snapshot(snaps);

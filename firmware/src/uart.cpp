@@ -3,12 +3,15 @@
 // Own driver rather than HardwareSerial: its receive interrupt drops bytes silently when the
 // ring is full, and the protocol counts them (COUNTERS rx_dropped); the transmit side needs a
 // room query and a ring big enough that telemetry never makes a reply wait (fw_defaults.h).
+// An E-stop byte is never lost to a full receive ring: it takes the newest byte's place.
 #include <avr/interrupt.h>
 #include <avr/io.h>
+#include <util/atomic.h>
 
 #include "board.h"
 #include "fw_defaults.h"
 #include "hal.h"
+#include "protocol_gen.h"
 
 static_assert((RIG_UART_RX_SIZE & (RIG_UART_RX_SIZE - 1)) == 0 && RIG_UART_RX_SIZE <= 256, "RX ring");
 static_assert((RIG_UART_TX_SIZE & (RIG_UART_TX_SIZE - 1)) == 0 && RIG_UART_TX_SIZE <= 256, "TX ring");
@@ -26,8 +29,9 @@ ISR(USART_RX_vect) {
   uint8_t byte = UDR0;
   if (status & _BV(DOR0)) rx_dropped++;  // the hardware lost at least one byte before this one
   uint8_t next = (uint8_t)((rx_head + 1) & (RIG_UART_RX_SIZE - 1));
-  if (next == rx_tail) {
+  if (next == rx_tail) {  // full: bytes are being lost anyway, and an E-stop must not be one
     rx_dropped++;
+    if (byte == PROTO_ESTOP_BYTE) rx_ring[(uint8_t)(rx_head - 1) & (RIG_UART_RX_SIZE - 1)] = byte;
     return;
   }
   rx_ring[rx_head] = byte;
@@ -67,12 +71,13 @@ void hal_tx_write(const char *data, uint8_t n) {
     tx_ring[tx_head] = data[i];
     tx_head = (uint8_t)((tx_head + 1) & (RIG_UART_TX_SIZE - 1));
   }
+  // Not atomic, and need not be: the interrupt clears UDRIE0 only on an empty ring, and the ring
+  // holds the bytes just queued.
   UCSR0B |= _BV(UDRIE0);
 }
 
 uint32_t hal_rx_dropped(void) {
-  cli();
-  uint32_t n = rx_dropped;
-  sei();
+  uint32_t n;
+  ATOMIC_BLOCK(ATOMIC_RESTORESTATE) { n = rx_dropped; }  // 32 bits: the ISR may write mid-read
   return n;
 }

@@ -5,32 +5,27 @@
 
 #include "hal.h"
 
+// On the ATmega328P each port's direction register sits right below its output register.
+static_assert(&DDRB == &PORTB - 1 && &DDRC == &PORTC - 1, "DDRx is at PORTx - 1");
+
 namespace {
 
 volatile uint8_t *valve_port;  // PORTB or PORTC; null = no valve
 uint8_t valve_mask;
 
-void release(void) {
-  if (!valve_port) return;
-  *valve_port &= (uint8_t)~valve_mask;
-  (valve_port == &PORTB ? DDRB : DDRC) &= (uint8_t)~valve_mask;  // input: the driver's pull-down keeps it shut
-}
-
 }  // namespace
 
 void hal_valve_config(uint8_t pin) {
-  release();
-  valve_port = 0;
-  if (pin >= 8 && pin <= 13) {
-    valve_port = &PORTB;
-    valve_mask = (uint8_t)_BV(pin - 8);
-    DDRB |= valve_mask;
-  } else if (pin >= 14 && pin <= 19) {
-    valve_port = &PORTC;
-    valve_mask = (uint8_t)_BV(pin - 14);
-    DDRC |= valve_mask;
+  if (valve_port) {  // the old pin: low, then an input (the driver's pull-down keeps it shut)
+    *valve_port &= (uint8_t)~valve_mask;
+    valve_port[-1] &= (uint8_t)~valve_mask;
   }
-  hal_valve_write(0);
+  valve_port = 0;
+  if (pin < 8 || pin > 19) return;
+  valve_port = pin < 14 ? &PORTB : &PORTC;
+  valve_mask = (uint8_t)(1 << (pin < 14 ? pin - 8 : pin - 14));
+  *valve_port &= (uint8_t)~valve_mask;  // low first, then an output: no glitch high
+  valve_port[-1] |= valve_mask;
 }
 
 void hal_valve_write(uint8_t open) {

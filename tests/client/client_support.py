@@ -1,4 +1,5 @@
-"""A scripted device on a real pty pair, speaking the real codec, for the device-client tests."""
+"""A scripted device on a real pty pair, speaking the real codec: the pretend rig of the
+device-client tests and of the `rig` CLI tests (tests/host imports this file by path)."""
 import os
 import select
 import threading
@@ -19,16 +20,25 @@ class ScriptedDevice:
     executed again: the remembered reply is resent. `lose_replies[name] = n` executes the next n
     such requests but loses their replies on the line; `drop_frames[name] = n` loses the next n
     such frames on their way in. `frames` records (time, raw line, message).
+    `hello` overrides HELLO fields, `status` the STATUS/TEL record (an idle rig with encoders
+    unless told otherwise); with `tel_period_s` it sends TEL that often, like the firmware (a
+    host that connects waits for a first frame before it says HELLO).
     """
 
-    def __init__(self, handlers=None, hello=None):
+    def __init__(self, handlers=None, hello=None, status=None, tel_period_s=None):
         self.handlers = dict(handlers or {})
         self.lose_replies = {}
         self.drop_frames = {}
-        self.hello_fields = dict(proto_major=P.PROTOCOL_VERSION[0], proto_minor=P.PROTOCOL_VERSION[1],
-                                 schema_hash=P.SCHEMA_HASH, fw_major=1, fw_minor=2, fw_patch=3, caps=1, motors=2,
-                                 boot_count=7, reset_cause=2, config_status=0)
+        known = dict(proto_major=P.PROTOCOL_VERSION[0], proto_minor=P.PROTOCOL_VERSION[1], schema_hash=P.SCHEMA_HASH,
+                     fw_major=1, fw_minor=2, fw_patch=3, caps=1, motors=2, boot_count=7, reset_cause=2,
+                     config_status=0)
+        # every field of the spec's HELLO record, so the device follows the spec as it grows
+        self.hello_fields = {f.name: known.get(f.name, 0) for f in P.REQUESTS["HELLO"].reply}
         self.hello_fields.update(hello or {})
+        self.status = dict(state=IDLE, flags=P.FLAGS.mask("ENCODERS"), faults=0, spin_mhz=0, meas_a_mhz=0,
+                           meas_b_mhz=0, duty_a_pm=0, duty_b_pm=0)
+        self.status.update(status or {})
+        self.tel_period_s = tel_period_s
         self.config = {k.id: k.default for k in P.CONFIG.values()}
         self.frames = []          # (monotonic time, raw line, decoded request)
         self.executed = []        # names of requests actually executed
@@ -78,7 +88,11 @@ class ScriptedDevice:
             self._handle(message, line)
 
     def _serve(self):
+        next_tel = time.monotonic()
         while self._running:
+            if self.tel_period_s and time.monotonic() >= next_tel:
+                next_tel = time.monotonic() + self.tel_period_s
+                self.send(self.event("TEL", **self.status))
             ready, _, _ = select.select([self.master], [], [], 0.02)
             if not ready:
                 continue
@@ -116,8 +130,9 @@ class ScriptedDevice:
         if m.name in ("STOP",):
             return P.ack("STOP", m.seq, state=IDLE)
         if m.name == "STATUS":
-            return P.ack("STATUS", m.seq, state=IDLE, flags=4, faults=0, spin_mhz=0, meas_a_mhz=0, meas_b_mhz=0,
-                         duty_a_pm=0, duty_b_pm=0)
+            return P.ack("STATUS", m.seq, **self.status)
+        if m.name == "COUNTERS":
+            return P.ack("COUNTERS", m.seq, **{f.name: 0 for f in P.REQUESTS["COUNTERS"].reply})
         if m.name == "SPIN":
             return P.ack("SPIN", m.seq, spin_mhz=m["spin_mhz"], state=2)
         if m.name == "CFG_GET":

@@ -54,6 +54,10 @@ def test_defaults_resolve_inside_the_repository(monkeypatch):
 def test_default_eeprom_lives_in_the_user_cache(monkeypatch, tmp_path):
     monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path))
     assert launcher.default_eeprom_path() == tmp_path / "spinrig" / "emu-eeprom.bin"
+    # one file per encoder fitting: each is a rig of its own, configured for its encoders
+    assert launcher.default_eeprom_path(20) == tmp_path / "spinrig" / "emu-eeprom.bin"
+    assert launcher.default_eeprom_path(0) == tmp_path / "spinrig" / "emu-eeprom-ppr0.bin"
+    assert launcher.default_eeprom_path(12) == tmp_path / "spinrig" / "emu-eeprom-ppr12.bin"
     monkeypatch.delenv("XDG_CACHE_HOME")
     assert launcher.default_eeprom_path() == Path.home() / ".cache" / "spinrig" / "emu-eeprom.bin"
 
@@ -129,7 +133,7 @@ def emu_url(probe_elf, harness, monkeypatch, tmp_path):
     monkeypatch.setenv("RIG_EMULATOR_BIN", str(harness))
     monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path / "cache"))
     launcher.register()
-    return f"emu://?elf={probe_elf}&speed=0"
+    return f"emu://?elf={probe_elf}&speed=0&factory=0"       # the probe is not the rig firmware
 
 
 def test_emu_url_opens_a_port_that_owns_its_emulator(emu_url, tmp_path):
@@ -167,6 +171,27 @@ def test_emu_url_options_reach_the_emulator(emu_url, tmp_path):
     finally:
         port.close()
     assert image.stat().st_size == 1024
+
+
+def test_emu_url_default_eeprom_is_per_encoder_fitting():
+    from spinrig.host.protocol_emu import parse_url
+    assert parse_url("emu://")["eeprom"] == launcher.default_eeprom_path(20)
+    assert parse_url("emu://?encoders=0")["eeprom"] == launcher.default_eeprom_path(0)
+    assert parse_url("emu://?ppr=12&speed=2")["eeprom"] == launcher.default_eeprom_path(12)
+    assert parse_url("emu://?encoders=0&eeprom=/tmp/mine.bin")["eeprom"] == "/tmp/mine.bin"
+    assert parse_url("emu://")["factory"] is True and parse_url("emu://?factory=0")["factory"] is False
+
+
+def test_emu_url_factory_step_on_an_image_that_is_no_rig_fails_cleanly(probe_elf, harness, monkeypatch, tmp_path):
+    from spinrig.host import protocol_emu
+    monkeypatch.setenv("RIG_EMULATOR_BIN", str(harness))
+    monkeypatch.setattr(protocol_emu, "FACTORY_HELLO_TIMEOUT_S", 0.5)
+    launcher.register()
+    image = tmp_path / "new.bin"
+    with pytest.raises(EmulatorError, match="could not factory-configure the new emulated EEPROM for 20 ppr") as info:
+        serial.serial_for_url(f"emu://?elf={probe_elf}&speed=0&eeprom={image}")
+    assert "factory=0" in str(info.value) and "\n" not in str(info.value)
+    assert not image.exists(), "still blank: no file, so the next open configures it"
 
 
 @pytest.mark.parametrize("url, fragment", [

@@ -123,8 +123,11 @@ def test_speed_after_one_time_constant_is_63_percent_of_steady(probe, rig):
     rig.wait_until(event["t"] + DEFAULT_TAU_S)
     status = rig.status()
     hz, elapsed = status["motors"]["a"]["hz"], status["t"] - event["t"]
-    assert hz / target == pytest.approx(1 - math.exp(-1), abs=2e-3)
+    # status comes a moment after the wait ends (more so on a busy machine): compare at the
+    # time actually elapsed, which is one time constant or a little more
+    assert elapsed >= DEFAULT_TAU_S
     assert hz == pytest.approx(target * (1 - math.exp(-elapsed / DEFAULT_TAU_S)), rel=1e-6)
+    assert hz / target >= 1 - math.exp(-1)
     assert status["motors"]["a"]["target_hz"] == pytest.approx(target, rel=1e-9)
 
 

@@ -1,12 +1,14 @@
 """`rig report` and `rig calibrate` on the essay's own data: Table 4, Graph 4, the shipped `rig` fit."""
 import csv
 import io
+import math
 import tomllib
 
 import pytest
 
 from spinrig import sim
-from spinrig.sim.datasets import essay_table4, essay_trials
+from spinrig.sim.datasets import essay_table4, essay_trials, table4_from_trials
+from spinrig.sim.fitting import RIG_FIT
 
 from experiment_support import one_line_error, rig, rig_json, xdg  # noqa: F401  (fixture)
 
@@ -53,7 +55,9 @@ def test_report_text_prints_table_4_digit_for_digit(essay):
     lines = [line.split() for line in out.stdout.splitlines()]
     body = [cells for cells in lines if len(cells) == 10 and cells[1] == "3"]
     assert [(c[2], c[3], c[5], c[6]) for c in body] == TABLE4_PRINTED
-    assert "RMS residual 0.063 m over 9 settings" in out.stdout
+    rows = table4_from_trials()
+    rms = math.sqrt(sum((r.distance_m - sim.predict(r.spin_hz).distance_m) ** 2 for r in rows) / len(rows))
+    assert f"RMS residual {rms:.3f} m over 9 settings" in out.stdout
 
 
 def test_report_csv_and_the_model_options(essay):
@@ -82,17 +86,19 @@ def test_report_refuses_a_session_without_measurements(xdg):
 def test_calibrate_on_the_essay_reproduces_the_shipped_rig_profile(essay):
     fitted = rig_json("calibrate", "essay", "--json")
     shipped = sim.load_profile("rig")
-    assert fitted["fit"] == ["mu", "launch_vy_per_hz"] and fitted["model"] == "slide"
+    assert fitted["fit"] == list(RIG_FIT) == ["mu", "launch_vy_per_hz2"] and fitted["model"] == "slide"
     for name in fitted["fit"]:
         assert fitted["values"][name] == pytest.approx(shipped.params[name], rel=1e-6)
         assert fitted["standard_errors"][name] == pytest.approx(shipped.uncertainty[name], rel=1e-4)
     assert fitted["rms_m"] == pytest.approx(shipped.provenance["rms_m"], abs=1e-4)
     assert fitted["loo_rms_m"] == pytest.approx(shipped.provenance["loo_rms_m"], abs=1e-4)
+    assert fitted["setting_rms_m"] == pytest.approx(shipped.provenance["setting_rms_m"], abs=1e-4)
     assert fitted["loo_setting_rms_m"] == pytest.approx(shipped.provenance["loo_setting_rms_m"], abs=1e-4)
     assert fitted["n_shots"] == 27 and fitted["n_settings"] == 9
     assert [s["setting_hz"] for s in fitted["settings"]] == [-12, -10, -7, -4, 0, 4, 7, 10, 12]
     text = rig("calibrate", "essay").stdout
-    assert "leave-one-setting-out RMS 0.108 m per shot" in text and "correlation" in text
+    assert f"leave-one-setting-out RMS {shipped.provenance['loo_rms_m']:.3f} m per shot" in text
+    assert "correlation" in text
 
 
 @pytest.mark.parametrize("args, fragment", [
@@ -125,7 +131,8 @@ def test_a_saved_profile_records_its_provenance_and_works_with_every_profile_opt
     assert doc["params"]["mu"] == pytest.approx(sim.load_profile("rig").params["mu"], rel=1e-6)
     prov = doc["provenance"]
     assert prov["session"] == "essay" and prov["n_shots"] == 27 and prov["date"].startswith("20")
-    assert prov["rms_m"] == pytest.approx(0.092, abs=1e-3) and "loo_rms_m" in prov
+    assert prov["rms_m"] == pytest.approx(sim.load_profile("rig").provenance["rms_m"], abs=1e-4)
+    assert "loo_rms_m" in prov and "setting_rms_m" in prov
     predicted = rig_json("predict", "10", "--profile", "court1", "--json")["distance_m"]
     assert predicted == pytest.approx(sim.predict(10).distance_m, abs=1e-6)
     assert len(rig_json("table", "--profile", "court1", "--json")) == 17

@@ -225,10 +225,11 @@ def test_quit_and_ctrl_c_keep_a_fired_shot_for_the_next_run(campaign):
         op.expect(r"but its result was not entered")
         op.expect(r"distance to the 2nd bounce .*: $")
         op.send("3.4\x03")
-        op.expect(r"interrupted: motors stopped")
+        op.expect(r"rig: interrupted\r?\n")
         assert op.wait() == 130
     finally:
         op.close()
+    assert "motors stopped" not in op.text, "this run never started them: nothing to claim"
     assert [s.status for s in shots()] == ["pending"]
 
 

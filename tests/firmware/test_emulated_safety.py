@@ -7,6 +7,7 @@ from spinrig.host.client import NakError
 pytestmark = pytest.mark.emulator
 
 VALVE_PIN = 12
+LEASE_SLACK_S = 0.003  # the firmware checks the lease on every main-loop pass (< 1 ms apart)
 
 
 def refused(call, error):
@@ -48,6 +49,49 @@ def test_fire_pulses_the_valve_for_valve_ms(rig):
     assert probe["last_high_s"] == pytest.approx(0.150, abs=0.002)
 
 
+def fire_interrupted(rig, interrupt, after_s=0.05):
+    """FIRE with a 150 ms pulse on the valve probe, `interrupt()` after_s into it; returns the
+    valve's (rise, fall) and the traced events, all in sim time."""
+    rig.client.config_set("valve_pin", VALVE_PIN)
+    rig.client.config_set("valve_ms", 150)
+    assert rig.spin_ready(10.0) is not None
+    rig.client.arm()
+    rig.emu.trace(True)
+    rig.client.fire()
+    rig.emu.wait_sim(after_s)
+    interrupt()
+    rig.emu.wait_sim(0.3)
+    rig.emu.trace(False)
+    events = rig.emu.drain_events()
+    edges = [(e["t"], e["level"]) for e in events if e["ev"] == "gpio" and e["pin"] == VALVE_PIN]
+    assert [level for _, level in edges] == [1, 0], "one valve pulse"
+    return edges[0][0], edges[1][0], events
+
+
+def received_at(events, data: bytes) -> float:
+    """Sim time of the end of the first burst into the AVR that holds data."""
+    return next(e["t_end"] for e in events if e["ev"] == "rx" and data in bytes.fromhex(e["hex"]))
+
+
+def test_stop_during_fire_lets_the_valve_pulse_end_on_time(rig):
+    rise, fall, events = fire_interrupted(rig, rig.client.stop)
+    stop_at = received_at(events, b",STOP*")
+    assert rise < stop_at < fall
+    assert fall - rise == pytest.approx(0.150, abs=0.002)
+    ramp = [e["duty"] for e in events if e["ev"] == "duty" and e["motor"] == "a" and e["t"] > stop_at]
+    assert ramp[-1] == 0 and len(ramp) >= 5 and ramp == sorted(ramp, reverse=True), "ramped down, not cut"
+    assert rig.client.status().state == "IDLE"
+
+
+def test_estop_during_fire_cuts_the_valve_pulse_at_once(rig):
+    rise, fall, events = fire_interrupted(rig, rig.client.estop)
+    estop_at = received_at(events, P.ESTOP)
+    assert rise < estop_at <= fall < estop_at + 0.002
+    cuts = {e["motor"]: e["t"] for e in events if e["ev"] == "duty" and e["duty"] == 0 and e["t"] >= estop_at}
+    assert set(cuts) == {"a", "b"} and all(t - estop_at < 0.002 for t in cuts.values())
+    assert rig.client.status().state == "ESTOP"
+
+
 def test_lease_expiry_stops_the_motors(rig):
     rig.client.stop_keepalive()
     try:
@@ -60,7 +104,9 @@ def test_lease_expiry_stops_the_motors(rig):
         last_rx = max(e["t_end"] for e in events if e["ev"] == "rx")
         cut = [e["t"] for e in events if e["ev"] == "duty" and e["duty"] == 0 and e["t"] > last_rx]
         assert cut, "the duty never went to 0"
-        assert 0.995 <= min(cut) - last_rx <= 1.05  # millis() steps by 1.024 ms
+        lease_s = P.config_key("lease_ms").default / 1000
+        # Never before lease_ms after the frame's last byte, and at most a main-loop pass later.
+        assert lease_s <= min(cut) - last_rx <= lease_s + LEASE_SLACK_S
         assert all(rig.motor(m)["duty"] == 0 for m in ("a", "b"))
     finally:
         rig.client.start_keepalive()

@@ -1,4 +1,7 @@
-"""Fixtures for the `rig` CLI tests: an isolated environment, a CliRunner, fake USB port listings."""
+"""Fixtures for the `rig` CLI tests: an isolated environment, a CliRunner, fake USB port listings, a terminal."""
+import os
+import pty
+
 import pytest
 from click.testing import CliRunner
 
@@ -56,3 +59,13 @@ def cache_dir(tmp_path, monkeypatch):
     path = tmp_path / "cache"
     monkeypatch.setenv("XDG_CACHE_HOME", str(path))
     return path
+
+
+@pytest.fixture
+def terminal():
+    """A pseudo-terminal: (master fd to type on, the slave as a binary stream for KeyReader)."""
+    master, slave = pty.openpty()
+    stream = os.fdopen(slave, "rb", buffering=0)
+    yield master, stream
+    stream.close()
+    os.close(master)

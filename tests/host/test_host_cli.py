@@ -7,7 +7,7 @@ import pytest
 from spinrig.host import errors
 from spinrig.host.cli import COMMANDS, cli, main
 
-from host_support import ScriptedRig, usb_port
+from host_support import scripted_rig, usb_port
 
 
 def one_line(text):
@@ -20,8 +20,8 @@ def one_line(text):
 def scripted():
     made = []
 
-    def make(**kwargs):
-        peer = ScriptedRig(**kwargs)
+    def make(handlers=None, **kwargs):
+        peer = scripted_rig(handlers, **kwargs)
         made.append(peer)
         return peer
     yield make
@@ -121,32 +121,32 @@ def test_no_candidate_port_exits_2_saying_what_was_found(rig, fake_ports):
 
 
 def test_protocol_major_mismatch_exits_4_with_the_fix(rig, scripted):
-    peer = scripted(proto_major=9)
-    result = rig("--port", peer.port, "status")
+    peer = scripted(hello={"proto_major": 9})
+    result = rig("--port", peer.path, "status")
     assert result.exit_code == errors.UNREACHABLE
     assert one_line(result.stderr) == ("rig: firmware speaks protocol 9.x, this host needs 1.x: run `rig flash`")
-    assert "STATUS" not in peer.received, "nothing but HELLO goes to an incompatible firmware"
+    assert [m.name for m in peer.received()] == ["HELLO"], "nothing but HELLO goes to an incompatible firmware"
 
 
 def test_json_works_after_the_command_too(rig, scripted):
     peer = scripted()
-    before, after = rig("--json", "--port", peer.port, "status"), rig("--port", peer.port, "status", "--json")
+    before, after = rig("--json", "--port", peer.path, "status"), rig("--port", peer.path, "status", "--json")
     assert before.exit_code == after.exit_code == 0
     assert json.loads(before.stdout)["state"] == json.loads(after.stdout)["state"] == "IDLE"
 
 
 def test_version_with_a_port_reports_the_firmware(rig, scripted):
     peer = scripted()
-    result = rig("--json", "--port", peer.port, "--version")
+    result = rig("--json", "--port", peer.path, "--version")
     assert result.exit_code == 0
     doc = json.loads(result.stdout)
-    assert doc["device"]["firmware"] == "1.0.0"
+    assert doc["device"]["firmware"] == "1.2.3"
     assert doc["device"]["compatibility"] == "matches this host"
 
 
 def test_no_hello_reply_exits_4(rig, scripted):
-    peer = scripted(replies={"HELLO": lambda message: None})
-    result = rig("--port", peer.port, "status")
+    peer = scripted({"HELLO": lambda message: None})
+    result = rig("--port", peer.path, "status")
     assert result.exit_code == errors.UNREACHABLE
     assert "no HELLO from a rig on" in one_line(result.stderr)
 
@@ -154,24 +154,44 @@ def test_no_hello_reply_exits_4(rig, scripted):
 @pytest.mark.parametrize("args", [["status"], ["spin", "5", "--until-ready"]])
 def test_latched_device_fault_exits_5_naming_it(rig, scripted, args):
     peer = scripted(status={"state": 6, "faults": 1 << 2})      # FAULT, STALL_A
-    result = rig("--port", peer.port, *args)
+    result = rig("--port", peer.path, *args)
     assert result.exit_code == errors.DEVICE_FAULT
     line = one_line(result.stderr)
-    assert "fault latched: STALL_A (Motor A " in line and "rig clear" in line
-    assert "SPIN" not in peer.received, "a faulted rig is never told to spin"
+    assert "fault latched: STALL_A: motor driven but it never got turning (no pulses): " in line
+    assert line.endswith("fix the cause, then `rig clear`")
+    assert peer.received("SPIN") == [], "a faulted rig is never told to spin"
+
+
+def test_faults_of_one_kind_on_both_motors_are_one_short_group(rig, scripted):
+    peer = scripted(status={"state": 6, "faults": 1 << 2 | 1 << 3})      # FAULT, STALL_A + STALL_B
+    line = one_line(rig("--port", peer.path, "status").stderr)
+    assert "fault latched: STALL_A, STALL_B: motor driven but it never got turning (no pulses): fix" in line
+    assert line.count("never got turning") == 1 and len(line) < 140
+
+
+@pytest.mark.parametrize("faults,described", [
+    (["STALL_A", "STALL_B"], "STALL_A, STALL_B: motor driven but it never got turning (no pulses)"),
+    (["ENCODER_A", "OVERSPEED_A", "OVERSPEED_B"],
+     "ENCODER_A: motor driven but its encoder pulses broke off; OVERSPEED_A, OVERSPEED_B: motor faster than max_mhz"),
+    (["SPINUP_TIMEOUT"], "SPINUP_TIMEOUT: SPIN target not reached within spinup_timeout_ms (supply too weak? gains?)"),
+    (["bit9"], "bit9"),
+])
+def test_faults_are_described_by_the_first_clause_of_their_spec_doc(faults, described):
+    from spinrig.host.spinning import describe_faults
+    assert describe_faults(faults) == described
 
 
 def test_estop_latched_exits_5(rig, scripted):
     peer = scripted(status={"state": 7})
-    result = rig("--port", peer.port, "spin", "5", "--until-ready")
+    result = rig("--port", peer.path, "spin", "5", "--until-ready")
     assert result.exit_code == errors.DEVICE_FAULT
     assert "emergency stop latched" in one_line(result.stderr)
 
 
 def test_nak_is_shown_by_its_spec_name(rig, scripted):
     from spinrig import protocol
-    peer = scripted(replies={"CFG_SET": lambda m: protocol.nak("CFG_SET", m.seq, "WRONG_STATE")})
-    result = rig("--port", peer.port, "config", "set", "kp", "50")
+    peer = scripted({"CFG_SET": lambda m: protocol.nak("CFG_SET", m.seq, "WRONG_STATE")})
+    result = rig("--port", peer.path, "config", "set", "kp", "50")
     assert result.exit_code == errors.USAGE
     line = one_line(result.stderr)
     assert "device refused CFG_SET: WRONG_STATE" in line and "rig stop" in line
@@ -179,7 +199,7 @@ def test_nak_is_shown_by_its_spec_name(rig, scripted):
 
 def test_verbose_shows_frames_on_stderr(rig, scripted):
     peer = scripted()
-    result = rig("-v", "--port", peer.port, "status")
+    result = rig("-v", "--port", peer.path, "status")
     assert result.exit_code == 0
     assert " > $" in result.stderr and ",HELLO*" in result.stderr
     assert " < $" in result.stderr and ",ACK,STATUS," in result.stderr
@@ -187,11 +207,11 @@ def test_verbose_shows_frames_on_stderr(rig, scripted):
 
 def test_unexpected_errors_are_one_line_and_traceback_only_with_verbose(rig, scripted):
     from spinrig import protocol
-    peer = scripted(replies={"COUNTERS": lambda m: protocol.ack("PING", m.seq, uptime_ms=1)})
-    quiet = rig("--port", peer.port, "status")
+    peer = scripted({"COUNTERS": lambda m: protocol.ack("PING", m.seq, uptime_ms=1)})
+    quiet = rig("--port", peer.path, "status")
     assert quiet.exit_code == errors.UNREACHABLE
     assert "no reply" in one_line(quiet.stderr)
-    loud = rig("-v", "--port", peer.port, "status")
+    loud = rig("-v", "--port", peer.path, "status")
     assert loud.exit_code == errors.UNREACHABLE
     assert "Traceback" in loud.stderr
 
@@ -220,8 +240,8 @@ def test_flash_without_any_uno_plugged_in_exits_2(rig, fake_ports, mocker):
 
 def test_stop_and_clear_report_what_the_device_said(rig, scripted):
     from spinrig import protocol
-    peer = scripted(replies={"CLEAR": lambda m: protocol.ack("CLEAR", m.seq, was=7, faults=0)})
-    stopped = rig("--port", peer.port, "stop")
+    peer = scripted({"CLEAR": lambda m: protocol.ack("CLEAR", m.seq, was=7, faults=0)})
+    stopped = rig("--port", peer.path, "stop")
     assert stopped.exit_code == 0 and stopped.stdout == "motors stopped: IDLE\n"
-    cleared = rig("--port", peer.port, "clear")
+    cleared = rig("--port", peer.path, "clear")
     assert cleared.exit_code == 0 and cleared.stdout == "cleared the emergency stop; the rig is IDLE\n"

@@ -16,7 +16,7 @@ from host_support import PtyRig, rig_command, rig_environment
 pytestmark = pytest.mark.emulator
 
 READY_KEYS = {"ready", "time_to_ready_s", "target_hz", "measured_hz", "predicted_distance_m",
-              "predicted_first_bounce_m"}
+              "predicted_first_bounce_m", "open_loop", "verified"}
 
 
 def motor_duties(emu):
@@ -40,6 +40,7 @@ def test_until_ready_json_reports_speeds_within_2_percent_and_the_prediction(rig
     doc = json.loads(result.stdout)
     assert set(doc) == READY_KEYS
     assert doc["ready"] is True and doc["target_hz"] == target and doc["time_to_ready_s"] > 0
+    assert doc["open_loop"] is False and doc["verified"] is True, "encoders measured these speeds"
     for measured in doc["measured_hz"]:
         assert abs(measured - target) <= 0.02 * abs(target)
     spin = sum(doc["measured_hz"]) / 2
@@ -174,7 +175,7 @@ def test_a_real_fault_exits_5_and_clear_says_which(rig, emulated_rig):
     result = rig("--port", emu.port, "spin", "10", "--until-ready")
     assert result.exit_code == errors.DEVICE_FAULT, result.output
     # no pulses from the start: the firmware calls it ENCODER_A or STALL_A (it cannot tell which)
-    found = re.search(r"fault latched: ((ENCODER|STALL)_A) \(Motor A", result.stderr.strip().splitlines()[-1])
+    found = re.search(r"fault latched: ((ENCODER|STALL)_A): motor driven but ", result.stderr.strip().splitlines()[-1])
     assert found, result.stderr
     assert rig("--port", emu.port, "status").exit_code == errors.DEVICE_FAULT
     emu.clear("encoder")
@@ -233,6 +234,9 @@ def test_tune_fits_the_emulated_motors_and_writes_on_yes(rig, emulated_rig):
         assert fit["tau_s"] == pytest.approx(params["tau_s"], rel=0.1)
     written = rig("--json", "--port", emu.port, "config", "get", "ff_slope_b_rev")
     assert json.loads(written.stdout)["value"] == doc["values"]["ff_slope_b_rev"]
+    # the suggested PI, for the default setpoint weight, is the firmware's tuned 80 / 500 on this plant
+    assert doc["sp_weight_pm"] == 500 and doc["closed_loop_tau_s"] == 0.1
+    assert doc["values"]["kp"] == pytest.approx(80, rel=0.05) and doc["values"]["ki"] == pytest.approx(500, rel=0.05)
 
 
 def test_monitor_logs_telemetry_to_csv(rig, cache_dir, tmp_path):
@@ -256,13 +260,39 @@ def test_make_demo_runs_spin_minus_10_with_keys_from_a_pipe(cache_dir):
     assert shown == sorted(shown), "in the order it happened (stderr merged in order)"
 
 
-def test_open_loop_rig_reaches_unverified_ready(rig, emulated_rig):
-    emu = emulated_rig(ppr=0)                     # no encoders fitted
-    assert rig("--port", emu.port, "config", "set", "enc_ppr", "0").exit_code == 0
-    result = rig("--port", emu.port, "spin", "10", "--until-ready")
+def test_emu_without_encoders_is_an_open_loop_rig_out_of_the_box(rig, cache_dir):
+    url = "emu://?encoders=0"
+    spun = rig("--port", url, "spin", "5", "--until-ready", "--json")
+    assert spun.exit_code == 0, spun.output           # not STALL faults from a config that wants encoders
+    doc = json.loads(spun.stdout)
+    assert set(doc) == READY_KEYS and doc["ready"] is True
+    assert doc["open_loop"] is True and doc["verified"] is False, "feed-forward estimates, not measurements"
+    assert [p.name for p in (cache_dir / "spinrig").iterdir()] == ["emu-eeprom-ppr0.bin"]
+    result = rig("--port", url, "spin", "5", "--until-ready")
     assert result.exit_code == 0, result.output
     ready = next(line for line in result.stdout.splitlines() if line.startswith("READY after"))
     assert "open loop: speeds are feed-forward estimates, READY unverified" in ready
+    status = rig("--port", url, "status")
+    assert "state    IDLE (OPEN_LOOP)" in status.stdout
+    assert "speeds   feed-forward estimates, unverified (no encoders: open loop)" in status.stdout
+    assert json.loads(rig("--json", "--port", url, "status").stdout)["open_loop"] is True
+    watched = rig("--port", url, "monitor", "--duration", "0.5")
+    assert watched.exit_code == 0 and "open loop: estimated speeds" in watched.stdout
+    watched = rig("--json", "--port", url, "monitor", "--duration", "0.5")
+    events = [json.loads(line) for line in watched.stdout.splitlines()]
+    assert {e["open_loop"] for e in events if e["event"] == "TEL"} == {True}
+    # the default emu:// is still the rig with encoders: it has its own EEPROM
+    default = json.loads(rig("--json", "--port", "emu://", "status").stdout)
+    assert default["open_loop"] is False and "ENCODERS" in default["flags"]
+    assert sorted(p.name for p in (cache_dir / "spinrig").iterdir()) == ["emu-eeprom-ppr0.bin", "emu-eeprom.bin"]
+
+
+def test_emu_never_reconfigures_an_existing_eeprom(rig, cache_dir):
+    # the user's own config in the no-encoders rig's file: left blank by the factory, kp saved
+    assert rig("--port", "emu://?encoders=0&factory=0", "config", "set", "kp", "95", "--save").exit_code == 0
+    listed = json.loads(rig("--json", "--port", "emu://?encoders=0", "config", "list").stdout)
+    values = {row["name"]: row["value"] for row in listed}
+    assert values["kp"] == 95 and values["enc_ppr"] == 20, "an existing EEPROM is the user's: not configured again"
 
 
 def test_rig_emulator_runs_in_the_foreground_until_ctrl_c(rig, tmp_path):
@@ -271,6 +301,7 @@ def test_rig_emulator_runs_in_the_foreground_until_ctrl_c(rig, tmp_path):
         pty_path = json.loads(proc.stdout.readline())["pty"]
         status = rig("--json", "--port", pty_path, "status")
         assert status.exit_code == 0 and json.loads(status.stdout)["state"] == "IDLE"
+        assert json.loads(status.stdout)["hello"]["config_status"] == "OK", "a new EEPROM is factory-configured"
         proc.send_signal(signal.SIGINT)
         proc.communicate(timeout=20)
     finally:

@@ -1,21 +1,11 @@
 """Operator keys: cbreak on a real terminal (restored on every exit), line input from a pipe."""
 import os
-import pty
 import termios
 import time
 
 import pytest
 
 from spinrig.host.keys import ENTER, EOF, KeyReader
-
-
-@pytest.fixture
-def terminal():
-    master, slave = pty.openpty()
-    stream = os.fdopen(slave, "rb", buffering=0)
-    yield master, stream
-    stream.close()
-    os.close(master)
 
 
 def test_single_keys_without_enter_on_a_terminal(terminal):

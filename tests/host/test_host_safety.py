@@ -8,50 +8,73 @@ import pytest
 from spinrig.host import errors
 from spinrig.host.connection import RigConnection
 
-from host_support import ScriptedRig
+from host_support import scripted_rig
 
 
 @pytest.fixture
 def peer():
-    device = ScriptedRig()
+    device = scripted_rig()
     yield device
     device.close()
 
 
 def test_normal_exit_after_spin_sends_stop(peer):
-    with RigConnection(peer.port) as rig:
+    with RigConnection(peer.path) as rig:
         rig.spin(10)
-    assert peer.received[-1] == "STOP"
+    assert peer.received()[-1].name == "STOP"
 
 
 def test_exception_after_spin_sends_stop_and_propagates(peer):
     with pytest.raises(ZeroDivisionError):
-        with RigConnection(peer.port) as rig:
+        with RigConnection(peer.path) as rig:
             rig.spin(-10)
             1 / 0
-    assert peer.received[-1] == "STOP"
+    assert peer.received()[-1].name == "STOP"
 
 
 def test_sigterm_unwinds_like_ctrl_c_and_sends_stop(peer):
     before = signal.getsignal(signal.SIGTERM)
     with pytest.raises(errors.Terminated) as caught:
-        with RigConnection(peer.port) as rig:
+        with RigConnection(peer.path) as rig:
             rig.spin(5)
             os.kill(os.getpid(), signal.SIGTERM)
             time.sleep(5)                        # interrupted by the signal at once
     assert caught.value.signum == signal.SIGTERM
-    assert peer.received[-1] == "STOP"
+    assert peer.received()[-1].name == "STOP"
     assert signal.getsignal(signal.SIGTERM) is before, "the handler is put back afterwards"
 
 
 def test_looking_without_moving_sends_no_stop(peer):
-    with RigConnection(peer.port) as rig:
+    with RigConnection(peer.path) as rig:
         rig.client.status()
-    assert "STOP" not in peer.received
+    assert peer.received("STOP") == []
 
 
 def test_stop_is_not_owed_twice(peer):
-    with RigConnection(peer.port) as rig:
+    with RigConnection(peer.path) as rig:
         rig.spin(5)
         rig.stop()
-    assert peer.received.count("STOP") == 1
+    assert len(peer.received("STOP")) == 1
+
+
+def _interrupted(peer, move):
+    """Ctrl-C inside a RigConnection block after `move(rig)`; the message `rig` would print."""
+    with pytest.raises(KeyboardInterrupt) as caught:
+        with RigConnection(peer.path) as rig:
+            move(rig)
+            raise KeyboardInterrupt
+    return errors.describe(caught.value)
+
+
+def test_ctrl_c_says_motors_stopped_only_when_a_stop_was_sent(peer):
+    assert _interrupted(peer, lambda rig: rig.spin(5)) == ("interrupted: motors stopped", errors.INTERRUPTED)
+    assert peer.received()[-1].name == "STOP"
+    assert _interrupted(peer, lambda rig: rig.client.status()) == ("interrupted", errors.INTERRUPTED)
+    assert _interrupted(peer, lambda rig: (rig.spin(5), rig.stop())) == ("interrupted", errors.INTERRUPTED)
+
+
+def test_ctrl_c_when_stop_gets_no_reply_leaves_it_to_the_lease(peer):
+    peer.handlers["STOP"] = lambda message: None
+    message, code = _interrupted(peer, lambda rig: rig.spin(5))
+    assert code == errors.INTERRUPTED
+    assert message == "interrupted: motors not confirmed stopped: the rig's lease stops them"

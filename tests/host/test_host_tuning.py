@@ -1,4 +1,4 @@
-"""rig tune's maths: feed-forward line, first-order step-response fit, SIMC PI gains."""
+"""rig tune's maths: feed-forward line, first-order step-response fit, PI gains (SIMC, setpoint weight)."""
 import numpy as np
 import pytest
 
@@ -58,6 +58,20 @@ def test_simc_pi_by_hand():
     # a slow plant: the integral time is capped by 4 (tau_c + theta) instead
     kp, ki = tuning.simc_pi(1 / 37.6, 5.0, 0.02, 0.1)
     assert ki == pytest.approx(kp / 0.48)
+
+
+def test_weighted_pi_lets_the_integrator_make_up_the_setpoint_weight():
+    # the emulated plant: K = 1/37.6 Hz per permille, tau 0.25 s; delay 0.02 s, closed-loop tau 0.1 s.
+    # kp = 78.33 (SIMC); the P loop's time constant T = 0.25 / (1 + 78.33/37.6) = 0.0811 s;
+    # b = 0.5: ki = kp * 0.5 / T = 483.1, above SIMC's 313.3 -- near the firmware's tuned 80 / 500
+    kp, ki = tuning.weighted_pi(1 / 37.6, 0.25, 0.02, 0.1, 0.5)
+    assert kp == pytest.approx(0.25 * 37.6 / 0.12)
+    assert ki == pytest.approx(kp * 0.5 * (1 + kp / 37.6) / 0.25)
+    assert ki == pytest.approx(483.1, abs=0.1)
+    # no setpoint weighting (b = 1): nothing to make up, SIMC's integral gain stands
+    assert tuning.weighted_pi(1 / 37.6, 0.25, 0.02, 0.1, 1.0) == tuning.simc_pi(1 / 37.6, 0.25, 0.02, 0.1)
+    # a stiffer loop needs the deficit made up faster
+    assert tuning.weighted_pi(1 / 37.6, 0.25, 0.02, 0.05, 0.5)[1] > 2 * ki
 
 
 def test_steady_mean_uses_the_tail():

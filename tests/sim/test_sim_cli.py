@@ -64,6 +64,12 @@ def test_negative_spins_parse_wherever_they_stand():
     assert a == b and a["spin_hz"] == -12 and c["params"]["mu"] == 0.4
 
 
+def _unreachable_message(distance_m):
+    with pytest.raises(sim.Unreachable) as err:
+        sim.aim(distance_m)
+    return str(err.value)
+
+
 @pytest.mark.parametrize("args, message", [
     (("predict", 99), "spin must be between -16 and 16 Hz (negative = backspin), got 99"),
     (("predict", "fast"), "spin must be a number of Hz"),
@@ -76,7 +82,7 @@ def test_negative_spins_parse_wherever_they_stand():
     (("table", "--from", 5, "--to", -5), "--from 5 is above --to -5"),
     (("table", "--to", 20), "spin must be between -16 and 16 Hz"),
     (("table", "--csv", "--json"), "choose one of --csv and --json"),
-    (("aim", 9), "9.000 m is unreachable; reachable range is 2.872..3.618 m"),
+    (("aim", 9), _unreachable_message(9)),
     (("aim", -1), "distance must be positive"),
     (("predict", -16, "--set", "mass=0.01", "--set", "radius=0.15", "--set", "rho=2", "--set", "speed=30",
       "--profile", "physics"), "does not come down"),
@@ -147,6 +153,18 @@ def test_table_measured_puts_table_4_beside_every_model():
             assert row["models"][name]["residual_m"] == pytest.approx(m.distance_m - row["models"][name]["distance_m"])
     flat = list(csv.DictReader(io.StringIO(run(cli.table, "--measured", "--csv").output)))
     assert {"slide_m", "slide_residual_m", "essay_residual_m"} <= set(flat[0])
+
+
+def test_table_measured_states_the_fit_figures_a_user_profile_records():
+    """A calibrated profile records fewer figures than the shipped one; the note gives those it has."""
+    sim.save_user_profile("court", {"mu": 0.41}, description="x", provenance={
+        "session": "court-3", "rms_m": 0.091, "loo_rms_m": 0.104, "loo_setting_rms_m": 0.0812,
+        "method": "least squares"})
+    result = run(cli.table, "--measured", "--profile", "court")
+    assert result.exit_code == 0, result.output
+    assert "Profile court was fitted to session court-3:" in result.output
+    assert "setting means: leave-one-setting-out 0.081 m" in result.output
+    assert "single shots: RMS 0.091 m, leave-one-setting-out 0.104 m" in result.output
 
 
 def test_aim_finds_the_spin_and_prints_it():

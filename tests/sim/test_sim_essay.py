@@ -62,6 +62,6 @@ def test_zero_spin_is_the_limit_of_vanishing_spin():
 def test_ignores_what_the_program_does_not_have():
     base = sim.predict(-10, model="essay").distance_m
     assert sim.predict(-10, model="essay", profile="physics", aero="stepanek",
-                       launch_vy_per_hz=0.1, angle_deg=10, e_x=0.5).distance_m == base
+                       launch_vy_per_hz=0.1, launch_vy_per_hz2=0.005, angle_deg=10, e_x=0.5).distance_m == base
     with pytest.raises(ValueError, match="unknown parameter"):
         sim.predict(-10, model="essay", spin_decay=0.1)

@@ -1,12 +1,13 @@
 """Flight and whole predictions: closed forms, a converged reference, symmetry, continuity in spin."""
 import math
+import zlib
 
 import numpy as np
 import pytest
 
 from spinrig import sim
 from spinrig.sim import reference
-from spinrig.sim.aero import AERO, acceleration, drag_constant, drag_lift
+from spinrig.sim.aero import AERO, acceleration_function, drag_constant, drag_lift
 from spinrig.sim.params import DEFAULTS
 
 VACUUM = dict(profile="physics", rho=0.0)
@@ -39,14 +40,15 @@ def test_vacuum_second_contact_follows_from_the_bounce_velocities(model, vx2, x2
 
 
 JITTER = dict(mass=(0.05, 0.065), radius=(0.03, 0.035), rho=(0.9, 1.3), height=(0.5, 2.0), speed=(2.0, 15.0),
-              angle_deg=(-10.0, 20.0), launch_vy_per_hz=(-0.1, 0.1), e_y=(0.4, 0.9), mu=(0.1, 1.0),
+              angle_deg=(-10.0, 20.0), launch_vy_per_hz=(-0.1, 0.1),
+              launch_vy_per_hz2=(-0.006, 0.006), e_y=(0.4, 0.9), mu=(0.1, 1.0),
               e_x=(0.0, 1.0), k=(0.4, 0.8), contact_time=(0.0, 0.01))
 
 
 @pytest.mark.parametrize("model", ["slide", "roll", "grip"])
 @pytest.mark.parametrize("aero", ["stepanek", "cross"])
 def test_agrees_with_a_converged_reference_over_spins_and_jittered_parameters(model, aero, show):
-    rng = np.random.default_rng(hash((model, aero)) % 2**32)
+    rng = np.random.default_rng(zlib.crc32(f"{model}/{aero}".encode()))   # hash() differs per process
     n = 48
     spins = np.linspace(-16, 16, n) + rng.uniform(-0.3, 0.3, n)
     jitter = {k: rng.uniform(a, b, n) for k, (a, b) in JITTER.items()}
@@ -118,8 +120,8 @@ def test_magnus_force_is_antisymmetric_in_spin_and_perpendicular_to_the_velocity
     c = drag_constant(1.146, 0.0325, 0.057)
     vx, vy = 4.0, -2.5
     v = math.hypot(vx, vy)
-    back = acceleration(vx, vy, -1.5, c, 9.81, AERO["stepanek"])
-    top = acceleration(vx, vy, 1.5, c, 9.81, AERO["stepanek"])
+    back = acceleration_function(-1.5, c, 9.81, AERO["stepanek"])(vx, vy)
+    top = acceleration_function(1.5, c, 9.81, AERO["stepanek"])(vx, vy)
     lift = ((back[0] - top[0]) / 2, (back[1] - top[1]) / 2)        # backspin lift = + half the difference
     drag = ((back[0] + top[0]) / 2, (back[1] + top[1]) / 2 + 9.81)
     assert abs(lift[0] * vx + lift[1] * vy) < 1e-12                  # perpendicular to the motion

@@ -53,9 +53,10 @@ def test_roll_and_grip_predict_topspin_further_but_the_rig_measured_the_opposite
 
 
 def test_the_fitted_launcher_kick_matches_the_essays_estimate():
-    """The essay adds 0.45 m/s at 10 Hz and 0.55 m/s at 12 Hz: about 0.045 m/s per Hz."""
+    """The essay adds 0.45 m/s at 10 Hz and 0.55 m/s at 12 Hz; the fitted kick grows as spin squared."""
     rig = sim.load_profile("rig")
-    kick = rig.params["launch_vy_per_hz"]
-    assert abs(kick - 0.045) < 2 * rig.uncertainty["launch_vy_per_hz"]
+    per_hz2, se = rig.params["launch_vy_per_hz2"], rig.uncertainty["launch_vy_per_hz2"]
+    for spin, essay_m_s in ((10, 0.45), (12, 0.55)):
+        assert abs(per_hz2 * spin ** 2 - essay_m_s) < 2 * se * spin ** 2
     assert rig.params["mu"] < 0.654                       # an effective friction, below the sliding one
-    assert rig.provenance["loo_setting_rms_m"] < 0.09
+    assert rig.provenance["loo_setting_rms_m"] <= 0.08    # the issue's target

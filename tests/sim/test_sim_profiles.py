@@ -15,7 +15,7 @@ def test_built_ins_are_listed_and_loaded():
     assert physics.params == {} and physics.values()["mu"] == 0.654
     assert physics.plus_minus()["mu"] == 0.030
     rig = sim.load_profile("rig")
-    assert rig.model == "slide" and set(rig.params) == {"mu", "launch_vy_per_hz"}
+    assert rig.model == "slide" and set(rig.params) == {"mu", "launch_vy_per_hz2"}
 
 
 def test_rig_is_the_default_and_physics_one_flag_away():
@@ -40,6 +40,17 @@ def test_a_saved_user_profile_loads_lists_and_predicts(isolated_profiles):
     assert r.distance_m == sim.predict(-10, model="roll", profile="physics", mu=0.41, e_y=0.7,
                                        launch_vy_per_hz=0.04).distance_m
     assert list(isolated_profiles.iterdir()) == [path]           # no temp file left behind
+
+
+@pytest.mark.parametrize("umask", [0o022, 0o077])
+def test_a_saved_profile_gets_the_permissions_of_a_plain_file(isolated_profiles, umask):
+    import os
+    previous = os.umask(umask)
+    try:
+        path = sim.save_user_profile("perm", {"mu": 0.4}, description="x")
+    finally:
+        os.umask(previous)
+    assert path.stat().st_mode & 0o777 == 0o666 & ~umask
 
 
 def test_provenance_may_hold_numpy_values_lists_and_tables():

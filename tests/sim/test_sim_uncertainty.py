@@ -1,4 +1,7 @@
 """Uncertainty (minmax corners, Monte Carlo) and aim (the inverse problem)."""
+import subprocess
+import sys
+
 import numpy as np
 import pytest
 
@@ -32,8 +35,8 @@ def test_monte_carlo_matches_linear_error_propagation():
     sens = np.array([(sim.predict(6, **{k: base[k] + 1e-3 * spread[k]}).distance_m
                       - sim.predict(6, **{k: base[k] - 1e-3 * spread[k]}).distance_m) / (2e-3) for k in names])
     corr = np.eye(len(names))
-    i, j = names.index("mu"), names.index("launch_vy_per_hz")
-    corr[i, j] = corr[j, i] = rig.correlation["matrix"][0][1]
+    fitted = [names.index(k) for k in rig.correlation["names"]]
+    corr[np.ix_(fitted, fitted)] = rig.correlation["matrix"]
     linear = float(np.sqrt(sens @ corr @ sens))
     assert u.std_m == pytest.approx(linear, rel=0.08)
     assert abs(u.mean_m - u.nominal_m) < 4 * u.std_m / np.sqrt(u.n) + 1e-3
@@ -82,3 +85,11 @@ def test_unreachable_distance_gives_the_reachable_range():
     batch = sim.predict_many(np.linspace(-16, 16, 321))
     assert str(err.value) == (f"2.000 m is unreachable; reachable range is {batch.distance_m.min():.3f}.."
                               f"{batch.distance_m.max():.3f} m")
+
+
+def test_the_functions_stay_reachable_after_their_error_and_result_classes():
+    """sim.aim / sim.uncertainty share their module's name; a fresh process shows the import order is harmless."""
+    code = ("from spinrig import sim; sim.Unreachable; sim.Uncertainty; "
+            "print(sim.aim(3.3) == sorted(sim.aim(3.3)), sim.uncertainty(0).method)")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60)
+    assert out.stdout.split() == ["True", "minmax"], out.stderr

@@ -1,5 +1,6 @@
 // A simulated rig around the real core: DC-motor plants with encoders, a clock, and a host that
-// speaks frames. Time only moves in run_ms(), in 100 µs plant steps, 4 ms control ticks, 1 ms polls.
+// speaks frames. Time only moves in run_ms()/step_us(), in 100 µs plant steps, 4 ms control ticks,
+// 1 ms polls.
 #include "sim_rig.h"
 
 #include <math.h>
@@ -68,7 +69,7 @@ void SimRig::step_us(uint32_t us) {
     uint32_t ms = (uint32_t)(now_us / 1000);
     if (now_us >= next_poll_us_) {
       next_poll_us_ += 1000;
-      core_poll(ms);
+      core_poll(ms, (uint32_t)now_us);
     }
     if (now_us >= next_tick_us_) {
       next_tick_us_ += TICK_US;
@@ -85,7 +86,7 @@ void SimRig::step_us(uint32_t us) {
 void SimRig::run_ms(uint32_t ms) { step_us(ms * 1000); }
 
 void SimRig::feed(const std::string &bytes) {
-  for (unsigned char c : bytes) core_rx_byte(c, (uint32_t)(now_us / 1000));
+  for (unsigned char c : bytes) core_rx_byte(c, (uint32_t)(now_us / 1000), (uint32_t)now_us);
 }
 
 std::string SimRig::encode(const char *name, const std::vector<int32_t> &args, int seq) {

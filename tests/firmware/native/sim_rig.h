@@ -1,5 +1,6 @@
 // A simulated rig around the real core: DC-motor plants with encoders, a clock, and a host that
-// speaks frames. Time only moves in run_ms(), in 100 µs plant steps, 4 ms control ticks, 1 ms polls.
+// speaks frames. Time only moves in run_ms()/step_us(), in 100 µs plant steps, 4 ms control ticks,
+// 1 ms polls.
 #ifndef SIM_RIG_H
 #define SIM_RIG_H
 
@@ -34,6 +35,7 @@ class SimRig {
   SimRig();                               // blank EEPROM, power-on boot
   void boot(uint8_t reset_cause);         // reset the chip (EEPROM kept)
   void run_ms(uint32_t ms);
+  void step_us(uint32_t us);              // in whole 100 µs plant steps
   void feed(const std::string &bytes);    // into core_rx_byte, at the current time
   std::string encode(const char *name, const std::vector<int32_t> &args, int seq = -1);
   // Sends a request and runs until its reply arrives (at most 2 s); the reply, or name "" if none.
@@ -54,7 +56,6 @@ class SimRig {
   uint8_t next_seq = 0;
 
  private:
-  void step_us(uint32_t us);
   std::vector<Frame> log_;
   size_t parsed_ = 0;
   uint64_t next_tick_us_ = 0, next_poll_us_ = 0, next_ping_us_ = 0;

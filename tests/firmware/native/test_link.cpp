@@ -225,8 +225,9 @@ TEST(remembered_reply_is_forgotten_once_the_host_was_silent_for_a_lease) {
   const std::string estop(1, (char)PROTO_ESTOP_BYTE), clear = rig.encode("CLEAR", {}, 9);
   rig.feed(estop);
   CHECK(clear_ran(rig, clear));
+  rig.run_ms(PROTO_CFG_LEASE_MS_DEFAULT);  // exactly a lease of silence: the lease still holds
   rig.feed(estop);
-  CHECK(!clear_ran(rig, clear));  // the same frame at once: a retransmit, answered from memory
-  rig.run_ms(PROTO_CFG_LEASE_MS_DEFAULT + 5);  // silence for a lease: that host is gone
+  CHECK(!clear_ran(rig, clear));  // the same frame again: a retransmit, answered from memory
+  rig.run_ms(PROTO_CFG_LEASE_MS_DEFAULT + 1);  // more than a lease of silence: that host is gone
   CHECK(clear_ran(rig, clear));
 }

@@ -126,6 +126,69 @@ TEST(fire_pulses_the_valve_for_valve_ms_and_reports_the_shot) {
   CHECK_EQ(rig.last_event("STATE").fields[2], PROTO_REASON_SHOT_DONE);
 }
 
+// READY at 10 Hz with a valve on D8 open for valve_ms, ARMED, then FIRE sent: the valve is open.
+static bool fired(SimRig &rig, int32_t valve_ms) {
+  if (!set(rig, PROTO_CFG_VALVE_PIN, 8) || !set(rig, PROTO_CFG_VALVE_MS, valve_ms)) return false;
+  if (!ready_at(rig, 10000) || rig.request("ARM").name != "ACK") return false;
+  return rig.request("FIRE").name == "ACK" && board.valve_open;
+}
+
+// Milliseconds until the valve shuts (at most limit_ms).
+static int ms_until_valve_shuts(SimRig &rig, int limit_ms) {
+  int ms = 0;
+  for (; board.valve_open && ms < limit_ms; ms++) rig.run_ms(1);
+  return ms;
+}
+
+TEST(stop_during_fire_ramps_the_motors_down_and_lets_the_pulse_end_on_time) {
+  SimRig rig;
+  CHECK(fired(rig, 150));
+  rig.run_ms(50);
+  int32_t duty_before = board.duty_ppm[0];
+  Frame stop = rig.request("STOP");
+  CHECK(stop.name == "ACK" && stop.fields[0] == PROTO_STATE_IDLE);
+  CHECK(board.valve_open);
+  rig.run_ms(8);
+  CHECK(board.duty_ppm[0] > 0 && board.duty_ppm[0] < duty_before);  // ramping, not cut
+  CHECK(board.valve_open);
+  int rest = ms_until_valve_shuts(rig, 1000);
+  CHECK(rest >= 150 - 58 && rest <= 150 - 58 + 2);
+  CHECK_EQ(rig.last_event("STATE").fields[0], PROTO_STATE_IDLE);  // no SHOT_DONE after the STOP
+  CHECK_EQ(rig.status()[PROTO_REC_STATUS_STATE], PROTO_STATE_IDLE);
+}
+
+TEST(config_stays_locked_while_the_valve_is_open) {
+  SimRig rig;
+  CHECK(fired(rig, 1000));
+  rig.request("STOP");
+  rig.run_ms(400);  // the motors have ramped down; the valve is still open
+  CHECK_EQ(board.duty_ppm[0], 0);
+  CHECK(board.valve_open);
+  CHECK(is_nak(rig.request("CFG_SET", {PROTO_CFG_VALVE_PIN, 0}), "CFG_SET", PROTO_ERR_WRONG_STATE));
+  ms_until_valve_shuts(rig, 1000);
+  CHECK(set(rig, PROTO_CFG_VALVE_PIN, 0));
+}
+
+TEST(estop_during_fire_shuts_the_valve_at_once) {
+  SimRig rig;
+  CHECK(fired(rig, 150));
+  rig.run_ms(50);
+  rig.feed(std::string(1, (char)PROTO_ESTOP_BYTE));
+  CHECK(!board.valve_open);  // in the byte handler
+  CHECK(board.duty_ppm[0] == 0 && board.duty_ppm[1] == 0);
+  CHECK_EQ(rig.last_event("STATE").fields[0], PROTO_STATE_ESTOP);
+}
+
+TEST(lease_expiry_during_fire_shuts_the_valve_with_the_motors) {
+  SimRig rig;
+  CHECK(set(rig, PROTO_CFG_LEASE_MS, 500));
+  CHECK(fired(rig, 2000));
+  rig.keepalive = false;
+  CHECK(ms_until_valve_shuts(rig, 2000) <= 501);
+  CHECK(board.duty_ppm[0] == 0 && board.duty_ppm[1] == 0);
+  CHECK_EQ(rig.last_event("STATE").fields[2], PROTO_REASON_LEASE_EXPIRED);
+}
+
 TEST(fire_without_a_valve_tells_the_operator_to_open_it) {
   SimRig rig;
   CHECK(ready_at(rig, 4000));
@@ -138,17 +201,20 @@ TEST(fire_without_a_valve_tells_the_operator_to_open_it) {
   CHECK(rig.run_until_state(PROTO_STATE_READY, 40));
 }
 
-TEST(lease_expiry_stops_the_motors) {
+TEST(lease_expiry_stops_the_motors_never_before_lease_ms) {
   SimRig rig;
   rig.keepalive = false;
   std::string spin = rig.encode("SPIN", {10000});
+  rig.run_ms(3);
+  rig.step_us(300);  // the frame ends between two polls, off the millisecond grid
   rig.feed(spin);
   uint64_t last_frame = rig.now_us;
   rig.run_ms(PROTO_CFG_LEASE_MS_DEFAULT - 10);
   CHECK(board.duty_ppm[0] > 0);
-  while (board.duty_ppm[0] != 0 && rig.now_us - last_frame < 2000000) rig.run_ms(1);
-  uint64_t stopped_ms = (rig.now_us - last_frame) / 1000;
-  CHECK(stopped_ms >= PROTO_CFG_LEASE_MS_DEFAULT && stopped_ms <= PROTO_CFG_LEASE_MS_DEFAULT + 2);
+  while (board.duty_ppm[0] != 0 && rig.now_us - last_frame < 2000000) rig.step_us(100);
+  uint64_t stopped_us = rig.now_us - last_frame;
+  CHECK(stopped_us > PROTO_CFG_LEASE_MS_DEFAULT * 1000ull);          // never early
+  CHECK(stopped_us <= PROTO_CFG_LEASE_MS_DEFAULT * 1000ull + 1000);  // within one poll after
   CHECK_EQ(board.duty_ppm[1], 0);
   Frame state = rig.last_event("STATE");
   CHECK(state.fields[0] == PROTO_STATE_IDLE && state.fields[2] == PROTO_REASON_LEASE_EXPIRED);
@@ -156,6 +222,18 @@ TEST(lease_expiry_stops_the_motors) {
   rig.run_ms(10);
   CHECK(board.duty_ppm[0] > 0);
   CHECK_EQ(rig.request("COUNTERS").fields[PROTO_REPLY_COUNTERS_LEASE_EXPIRIES], 1);
+}
+
+TEST(lease_runs_out_only_after_lease_ms_exactly) {
+  SimRig rig;
+  rig.keepalive = false;
+  rig.run_ms(2);
+  rig.feed(rig.encode("SPIN", {10000}));  // on a poll instant: a poll falls exactly lease_ms later
+  rig.run_ms(PROTO_CFG_LEASE_MS_DEFAULT);
+  CHECK(board.duty_ppm[0] > 0);  // exactly lease_ms of silence: still within the lease
+  rig.run_ms(1);
+  CHECK_EQ(board.duty_ppm[0], 0);
+  CHECK_EQ(rig.last_event("STATE").fields[2], PROTO_REASON_LEASE_EXPIRED);
 }
 
 TEST(lost_encoder_latches_until_clear) {

@@ -108,11 +108,12 @@ def _num(value, fmt):
 
 def describe_session(session: Session, prog: Progress, shots: list[Shot]) -> str:
     """`rig session show`: the header, then every record in the order it was made."""
-    from .output import table
+    from .output import plural, table
     seeded = f" (seed {session.seed})" if session.seed is not None else ""
     lines = [
         f"session {session.name}: {session.source}, created {session.created_at[:19].replace('T', ' ')} UTC",
-        f"  plan: {len(session.spins)} settings x {session.trials} trials, order {session.order_mode}{seeded}: "
+        f"  plan: {plural(len(session.spins), 'setting')} x {plural(session.trials, 'trial')}, "
+        f"order {session.order_mode}{seeded}: "
         + ", ".join(f"{s:g}" for s in session.spins) + " Hz",
         f"  progress: {prog.n_done} of {prog.n_planned} measured, {len(prog.skipped)} skipped, "
         f"{len(prog.pending)} fired but not measured",

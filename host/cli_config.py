@@ -6,6 +6,7 @@ import click
 from spinrig.host.cli import json_option, pass_options
 from spinrig.host.errors import BadInput
 from spinrig.host.output import emit_json, table
+from spinrig.sim.options import SignedArgsCommand
 
 
 def _keys():
@@ -138,7 +139,7 @@ def _save(rig, save):
     return rig.client.request("CFG_SAVE")["bytes"] if save else None
 
 
-@config.command("set")
+@config.command("set", cls=SignedArgsCommand)          # `set KEY -1` is a value, not an option
 @click.argument("key", type=CONFIG_KEY)
 @click.argument("value")
 @save_option
@@ -153,10 +154,17 @@ def config_set(options, key, value, save):
       rig config set enc_ppr 0 --save   open loop: no encoders fitted
       rig config set valve_pin 8 && rig config save
     """
+    from spinrig.host.client import NakError
     value = checked_value(key, value)
     with options.connect() as rig:
         before = read_value(rig.client, key)
-        stored = write_value(rig.client, key, value)
+        try:
+            stored = write_value(rig.client, key, value)
+        except NakError as exc:
+            if exc.name not in ("OUT_OF_RANGE", "BAD_ARGUMENT"):
+                raise
+            # within min..max but not a value the firmware takes (e.g. valve_pin 13): its doc says which
+            raise BadInput(f"the rig refused {key.name} = {value} ({exc.name}): {key.doc}") from None
         written = _save(rig, save)
     if options.json:
         emit_json({**describe(key, stored), "previous": before, "saved": save})

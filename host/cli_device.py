@@ -98,22 +98,49 @@ def status(options):
         raise problem
 
 
+ESTOP_CONFIRM_S = 1.0
+
+
 @click.command()
+@click.option("--emergency", is_flag=True,
+              help="Emergency stop: motors off at once (no slew limit), latched until `rig clear`.")
 @json_option
 @pass_options
-def stop(options):
+def stop(options, emergency):
     """Stop both motors (through the slew limit) and disarm.
+
+    With --emergency the firmware's E-stop byte cuts both motors at once and latches ESTOP:
+    nothing moves again until `rig clear`. (In the `rig spin` console the key e does the same.)
 
     \b
     Examples:
       rig stop
+      rig stop --emergency
     """
     with options.connect() as rig:
-        state = rig.stop()
+        if emergency:
+            state = _emergency_stop(rig)
+        else:
+            state = rig.stop()
     if options.json:
         emit_json({"state": state})
+    elif emergency:
+        click.echo("emergency stop latched: motors off; `rig clear` releases it")
     else:
         click.echo(f"motors stopped: {state}")
+
+
+def _emergency_stop(rig):
+    """Send the E-stop byte and confirm the latch (Unreachable if the rig does not report ESTOP)."""
+    import time
+    from spinrig.host.errors import Unreachable
+    rig.estop()
+    deadline = time.monotonic() + ESTOP_CONFIRM_S
+    while (state := rig.client.status().state) != "ESTOP":
+        if time.monotonic() > deadline:
+            raise Unreachable(f"sent the emergency stop but the rig reports {state}: switch off the motor supply")
+        time.sleep(0.02)
+    return state
 
 
 @click.command()

@@ -3,7 +3,6 @@ import os
 import shutil
 import subprocess
 import sys
-import time
 from pathlib import Path
 
 import click
@@ -115,7 +114,7 @@ def flash(options, flash_port, project_dir):
               help="Encoder pulses per revolution; 0 = no encoders (open loop).")
 @click.option("--eeprom", type=click.Path(dir_okay=False),
               help="EEPROM file (default: the one `--port emu://` uses for this --ppr; 'none' = blank, not kept).")
-@click.option("--speed", type=click.FloatRange(0, 100), default=1.0, show_default=True,
+@click.option("--speed", type=click.FloatRange(0, 1000), default=1.0, show_default=True,
               help="Simulated time per real second; 0 = as fast as possible.")
 @click.option("--elf", type=click.Path(dir_okay=False, exists=True), help="Firmware image (default: the built one).")
 @click.option("--factory/--no-factory", default=True, show_default=True,
@@ -125,15 +124,25 @@ def flash(options, flash_port, project_dir):
 def emulator(options, ppr, eeprom, speed, elf, factory):
     """Run the emulated rig (the real firmware in simavr) in the foreground; print its pty.
 
-    Another terminal then talks to it like to a real Uno. Ctrl-C stops it (its EEPROM is kept).
-    The EEPROM is the one `--port emu://` uses for this --ppr (one file per encoder fitting);
-    a new one is first configured for the emulated encoders (enc_ppr = --ppr, saved).
+    Another terminal then talks to it like to a real Uno. Ctrl-C (or typing quit) stops it
+    (its EEPROM is kept). The EEPROM is the one `--port emu://` uses for this --ppr (one file
+    per encoder fitting); a new one is first configured for the emulated encoders (enc_ppr =
+    --ppr, saved). Lines typed here are emulator commands (firmware/emulator/README.md), each
+    answered with one JSON line: provoke a fault and watch the other terminal meet it.
 
     \b
     Examples:
       rig emulator                      then: rig --port /dev/pts/N spin -10
       rig emulator --ppr 0              no encoders: open-loop spin
       rig --json emulator               {"pty": ...} on the first line
+    \b
+    Commands to type while it runs:
+      inject stall a                    lock motor A's shaft (also: inject encoder b)
+      inject unplug                     pull the USB cable; `clear unplug` plugs it back
+      inject sag 0.7                    the motor supply drops to 70 %
+      clear all                         undo every injected fault
+      status                            the emulated rig's state (JSON)
+      help                              every command
     """
     from spinrig.host.connection import SignalGuard
     from spinrig.host.emulator import Emulator, EmulatorError, default_eeprom_path
@@ -153,18 +162,22 @@ def emulator(options, ppr, eeprom, speed, elf, factory):
         except EmulatorError as exc:
             raise Unreachable(" ".join(str(exc).split())) from exc
         emu.reset(flush=True)          # the first host to open the pty meets a clean boot
+    from spinrig.host.emulator_console import HINT, ControlConsole
+    kept = str(eeprom) if eeprom else "not kept" + (f", configured for {ppr} ppr" if blank and factory else "")
     try:
         with SignalGuard():
             if options.json:
                 emit_json({"pty": emu.port, "elf": str(emu.elf), "eeprom": str(eeprom) if eeprom else None,
                            "ppr": ppr, "speed": speed})
             else:
-                click.echo(f"emulated rig on {emu.port} (firmware {emu.elf}, {ppr} ppr, "
-                           f"EEPROM {eeprom or 'blank'})")
+                click.echo(f"emulated rig on {emu.port} (firmware {emu.elf}, {ppr} ppr, EEPROM {kept})")
                 click.echo(f"  try: rig --port {emu.port} status      Ctrl-C stops it", err=True)
+                click.echo(f"  {HINT}", err=True)
             sys.stdout.flush()
+            console = ControlConsole(emu, sys.stdin, as_json=options.json)
             while emu.running:
-                time.sleep(0.2)
+                if not console.poll(0.2):
+                    raise KeyboardInterrupt      # `quit` typed: the same way out as Ctrl-C
             raise Unreachable(f"the emulator exited on its own (code {emu.returncode})")
     except KeyboardInterrupt:
         pass

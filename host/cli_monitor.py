@@ -54,7 +54,8 @@ def event_text(message):
 def monitor(options, raw, csv_path, rate, duration):
     """Live telemetry and events until Ctrl-C (which ends it normally, exit 0).
 
-    Text by default, one JSON object per event with --json, wire frames with --raw. Without
+    Text by default, one JSON object per event with --json (the wire fields, plus state_name,
+    flag_names, fault_names, prev_name, reason_name where they apply), wire frames with --raw. Without
     encoders the speeds are feed-forward estimates: TEL lines say "open loop: estimated speeds"
     (--json: "open_loop": true; the CSV's flags column has OPEN_LOOP).
 
@@ -64,6 +65,7 @@ def monitor(options, raw, csv_path, rate, duration):
       rig monitor --rate 0.05 --csv spinup.csv
       rig monitor --raw --duration 5
       rig --json monitor | jq -c 'select(.event == "STATE")'
+      rig --json monitor | jq -c 'select(.state_name == "READY")'
     """
     start = time.monotonic()
     raw_lines = queue.Queue() if raw else None
@@ -104,11 +106,22 @@ def _follow(rig, options, raw_lines, log, start, duration):
 
 
 def _decoded(message):
-    """What a JSON reader should not have to decode from bit masks: TEL's open-loop flag."""
-    if message.name != "TEL":
-        return {}
-    from spinrig.host.replies import Status
-    return {"open_loop": Status.from_fields(message.fields).open_loop}
+    """What a JSON reader should not have to decode from numbers and bit masks: the names of
+    states, reasons, flags and faults (as `rig --json status` and the CSV give them), and
+    TEL's open-loop flag. The wire fields stay as they are beside them."""
+    from spinrig.protocol import fault_names, reason_name, state_name
+    f = message.fields
+    if message.name == "TEL":
+        from spinrig.host.replies import Status
+        status = Status.from_fields(f)
+        return {"state_name": status.state, "flag_names": list(status.flags), "fault_names": list(status.faults),
+                "open_loop": status.open_loop}
+    if message.name == "STATE":
+        return {"state_name": state_name(f["state"]), "prev_name": state_name(f["prev"]),
+                "reason_name": reason_name(f["reason"])}
+    if message.name == "FAULT":
+        return {"fault_names": fault_names(f["fault"])}
+    return {}
 
 
 class _csv_writer:

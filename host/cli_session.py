@@ -6,7 +6,7 @@ import click
 
 from spinrig.host import campaign, errors, measure as measurement
 from spinrig.host.cli import pass_options
-from spinrig.host.output import emit_json, table
+from spinrig.host.output import emit_json, plural, table
 from spinrig.host.params import Seconds
 from spinrig.host.session_db import ShotLog
 from spinrig.sim.aero import AERO
@@ -151,7 +151,8 @@ def session_new(options, name, spins, trials, order, seed, note, db):
                    "order": order, "seed": seed})
         return
     seeded = f", seed {seed}" if seed is not None else ""
-    click.echo(f"session {name}: {len(spins)} settings x {trials} trials = {len(slots)} shots, order {order}{seeded}")
+    click.echo(f"session {name}: {plural(len(spins), 'setting')} x {plural(trials, 'trial')} = "
+               f"{plural(len(slots), 'shot')}, order {order}{seeded}")
     click.echo(f"run it with: rig session run {name}")
 
 
@@ -198,7 +199,7 @@ def session_run(options, name, sim_options, keep_spinning, timeout, fps, ruler_m
                            ruler_m=ruler_m, ask_first_bounce=first_bounce, include_skipped=include_skipped)
     progress = Progress(enabled=not options.json)
     screen = Screen(progress, results_to_stdout=not options.json)
-    with ShotLog(db) as log:
+    with ShotLog(db, create=False) as log:
         s = log.session(name)
         p = campaign.progress(log, s)
         if not p.open_slots(include_skipped):
@@ -227,13 +228,18 @@ def session_list(options, as_json, db):
       rig session list
       rig session list --json
     """
+    from spinrig.host.session_db import NoShotLog
     rows = []
-    with ShotLog(db) as log:
-        for s in log.sessions():
-            p = campaign.progress(log, s)
-            rows.append({"name": s.name, "source": s.source, "created_at": s.created_at, "settings": len(s.spins),
-                         "trials": s.trials, "planned": p.n_planned, "measured": p.n_done,
-                         "skipped": len(p.skipped), "pending": len(p.pending)})
+    try:
+        with ShotLog(db, create=False) as log:
+            for s in log.sessions():
+                p = campaign.progress(log, s)
+                rows.append({"name": s.name, "source": s.source, "created_at": s.created_at,
+                             "settings": len(s.spins), "trials": s.trials, "planned": p.n_planned,
+                             "measured": p.n_done, "skipped": len(p.skipped), "pending": len(p.pending)})
+    except NoShotLog as exc:
+        if exc.given:               # a --db that names no file: a typo, not an empty log
+            raise
     if _json(options, as_json):
         emit_json(rows)
     elif not rows:
@@ -259,7 +265,7 @@ def session_show(options, name, as_json, db):
       rig session show sweep --json
     """
     from spinrig.host.session_io import session_document
-    with ShotLog(db) as log:
+    with ShotLog(db, create=False) as log:
         s = log.session(name)
         p = campaign.progress(log, s)
         if _json(options, as_json):
@@ -291,7 +297,7 @@ def session_export(options, name, csv_file, as_json, db):
     from spinrig.host.session_io import session_document, shots_csv
     if csv_file is not None and _json(options, as_json):
         raise click.UsageError("choose one of --csv FILE and --json")
-    with ShotLog(db) as log:
+    with ShotLog(db, create=False) as log:
         s = log.session(name)
         if _json(options, as_json):
             emit_json(session_document(log, s))
@@ -322,14 +328,21 @@ def session_import(options, file, essay_name, name, db):
     from spinrig.host import session_io
     if (file is None) == (essay_name is None):
         raise click.UsageError("give either a FILE to import or --essay NAME")
+    from spinrig.host.session_db import SessionExists
     with ShotLog(db) as log:
-        made = session_io.import_essay(log, essay_name) if essay_name else session_io.import_file(log, file, name=name)
+        try:
+            made = (session_io.import_essay(log, essay_name) if essay_name
+                    else session_io.import_file(log, file, name=name))
+        except SessionExists as exc:
+            again = "--essay NEW" if essay_name else f"{file} --name NEW"
+            raise SessionExists(exc.name, f"import it under another name (`rig session import {again}`)") from None
         p = campaign.progress(log, made)
     if options.json:
         emit_json({"name": made.name, "planned": p.n_planned, "measured": p.n_done})
     else:
-        click.echo(f"session {made.name}: {p.n_done} measured shots of {p.n_planned} planned "
-                   f"({len(made.spins)} settings x {made.trials} trials); try `rig report {made.name}`")
+        click.echo(f"session {made.name}: {plural(p.n_done, 'measured shot')} of {p.n_planned} planned "
+                   f"({plural(len(made.spins), 'setting')} x {plural(made.trials, 'trial')}); "
+                   f"try `rig report {made.name}`")
 
 
 # ------------------------------------------------------------------------------ measure group
@@ -428,7 +441,7 @@ def report(options, name, sim_options, compare, as_csv, as_json, plot, db):
     from spinrig.host import report as rep
     if as_csv and _json(options, as_json):
         raise click.UsageError("choose one of --csv and --json")
-    with ShotLog(db) as log:
+    with ShotLog(db, create=False) as log:
         s = log.session(name)
         shots = rep.measured_shots(log, s)
     with simulation_errors():
@@ -484,11 +497,16 @@ def calibrate(options, name, fit_names, model, aero, base_profile, assignments, 
       rig calibrate sweep --model roll --fit mu --set e_y=0.7
     """
     from spinrig.host import calibrate as cal
-    from spinrig.sim.profiles import BUILT_IN
+    from spinrig.sim.profiles import BUILT_IN, user_profile_dir
     if save_profile in BUILT_IN:
         raise click.BadParameter(f"{save_profile!r} is a built-in profile: choose another name",
                                  param_hint="'--save-profile'")
-    with ShotLog(db) as log:
+    held = sorted(set(fit_names) & {name for name, _ in assignments})
+    if held:
+        raise click.BadParameter(f"{', '.join(held)} cannot be both fitted (--fit) and held (--set): "
+                                 "drop it from one of them", param_hint="'--set'")
+    replacing = bool(save_profile) and (user_profile_dir() / f"{save_profile}.toml").exists()
+    with ShotLog(db, create=False) as log:
         s = log.session(name)
         with simulation_errors():
             result = cal.fit_session(log, s, fit_names, model=model, aero=aero, base_profile=base_profile,
@@ -503,5 +521,6 @@ def calibrate(options, name, fit_names, model, aero, base_profile, assignments, 
     click.echo(cal.as_text(s, result))
     if saved:
         hint = "" if aero == "stepanek" else f" --aero {aero}"
-        click.echo(f"\nsaved profile {save_profile} to {saved}: use it with --profile {save_profile}{hint} "
+        verb = "replaced the earlier" if replacing else "saved"
+        click.echo(f"\n{verb} profile {save_profile} in {saved}: use it with --profile {save_profile}{hint} "
                    f"(rig spin, predict, table, aim, report)")

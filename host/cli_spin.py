@@ -72,7 +72,8 @@ class SpinRun:
             return result, None
         after = fc.forecast(mean_spin_hz(result.reading), self.sim_options)
         self.say(ready_line(result))
-        self.say(f"predicted at the measured {mean_spin_hz(result.reading):+.3f} Hz: {after.line()}")
+        measured = "estimated" if result.reading.open_loop else "measured"     # open loop: feed-forward
+        self.say(f"predicted at the {measured} {mean_spin_hz(result.reading):+.3f} Hz: {after.line()}")
         return result, after
 
     def not_ready(self, result):

@@ -213,3 +213,7 @@ class RigConnection:
         reply = self.client.stop()
         self.motion_commanded = False
         return reply
+
+    def estop(self):
+        """The E-stop byte: both motors off at once (no slew), latched until CLEAR."""
+        self.client.estop()

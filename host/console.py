@@ -1,4 +1,4 @@
-"""The operator console of `rig spin`: f/Enter fire (confirmed), s stop, r spin up again, q quit."""
+"""The operator console of `rig spin`: f/Enter fire (confirmed), s stop, r spin up again, q quit, e E-stop."""
 import time
 
 import click
@@ -6,7 +6,8 @@ import click
 from spinrig.host.keys import ENTER, EOF
 from spinrig.host.spinning import fire_shot, latched_problem, stopped_by_itself
 
-KEYS_HELP = "keys: f or Enter = fire (asks first), s = stop, r = spin up again, q = quit (stops)"
+KEYS_HELP = ("keys: f or Enter = fire (asks first), s = stop, r = spin up again, q = quit (stops), "
+             "e = emergency stop")
 KEY_LEGEND = "[f]ire [s]top [r]espin [q]uit"      # on the live line, after the status
 CONFIRM_TIMEOUT_S = 15.0
 MANUAL_VALVE_TIMEOUT_S = 60.0
@@ -46,7 +47,7 @@ def shot_line(shot):
     if shot.opened_at is not None:
         oa, ob = shot.opened_hz
         text += (f"; opened by hand {shot.opened_at - shot.fired_at:.2f} s after FIRE "
-                 f"at A {oa:+.3f} Hz, B {ob:+.3f} Hz")
+                 f"(A {oa:+.3f} Hz, B {ob:+.3f} Hz at that moment)")
     return text
 
 
@@ -83,6 +84,9 @@ class OperatorConsole:
                 self.screen.say("motors stopped: r spins up again, q quits")
             elif key == "r":
                 self.respin()
+            elif key == "e":
+                self.rig.estop()
+                self.screen.say("EMERGENCY STOP sent: motors off at once")
             elif key in ("q", EOF):
                 self.rig.stop()
                 self.screen.say("motors stopped")
@@ -141,9 +145,17 @@ class OperatorConsole:
                 raise
             self.screen.say(f"not fired: the rig refused {exc.request}: {exc.name} ({exc.description.rstrip('.')})")
             return
+        if shot is None:
+            self.screen.say("valve not opened: no shot recorded")
+            self.status = self.rig.client.status()
+            return
         self.shots.append(shot)
         self.screen.say(shot_line(shot))
         self.status = self.rig.client.status()     # the shot consumed the telemetry meanwhile
 
     def _manual_valve(self):
-        self._question(">>> no valve fitted: OPEN THE VALVE NOW, then press Enter <<<", MANUAL_VALVE_TIMEOUT_S)
+        """True once the operator presses Enter to say the valve is open. Any other key, or no
+        answer within MANUAL_VALVE_TIMEOUT_S, means it was not opened: a shot that never left
+        must not be recorded with an opening moment that never happened."""
+        return self._question(">>> no valve fitted: OPEN THE VALVE NOW, then press Enter "
+                              "(any other key: not opened) <<<", MANUAL_VALVE_TIMEOUT_S) == ENTER

@@ -1,4 +1,5 @@
 """Exit codes of `rig` and the one place that turns every error into one line plus an exit code."""
+import re
 import sys
 import traceback
 
@@ -157,8 +158,40 @@ def _usage_line(exc):
     """click's usage errors as one line: `rig spin: <problem> (see `rig spin --help`)`."""
     ctx = exc.ctx
     where = ctx.command_path if ctx is not None else "rig"
-    message = " ".join(exc.format_message().split())
+    _name_env_var_only_if_used(exc)
+    message = _plain_range(" ".join(exc.format_message().split()))
+    if message.endswith(".") and not message.endswith(".."):
+        message = message[:-1]          # the hint in parentheses ends the sentence
     return f"{where}: {message} (see `{where} --help`)"
+
+
+# click's IntRange/FloatRange say "5 is not in the range 1<=x<=100."; say it in words
+_CLICK_RANGE = re.compile(r"is not in the range (?:(?P<low>[-\d.e+]+)(?P<lop><=?)x)?(?:(?P<hop><=?)(?P<high>[-\d.e+]+)"
+                          r"|x(?P<gop>>=?)(?P<min>[-\d.e+]+))?")
+
+
+def _plain_range(message):
+    def words(m):
+        if m["min"] is not None:
+            return f"must be {'at least' if m['gop'] == '>=' else 'above'} {m['min']}"
+        if m["low"] is not None and m["high"] is not None:
+            return f"must be between {m['low']} and {m['high']}"
+        if m["high"] is not None:
+            return f"must be {'at most' if m['hop'] == '<=' else 'below'} {m['high']}"
+        return m.group(0)
+    return _CLICK_RANGE.sub(words, message)
+
+
+def _name_env_var_only_if_used(exc):
+    """click names an option's env var in every error about it ("Invalid value for '--port'
+    (env var: 'RIG_PORT')"), which misleads a user who typed --port: keep it only for a value
+    that came from the environment."""
+    param, ctx = getattr(exc, "param", None), exc.ctx
+    if not isinstance(exc, click.BadParameter) or exc.param_hint is not None or ctx is None \
+            or not isinstance(param, click.Option) or param.name is None:
+        return
+    if ctx.get_parameter_source(param.name) is not click.core.ParameterSource.ENVIRONMENT:
+        exc.param_hint = click.Parameter.get_error_hint(param, ctx)
 
 
 def report(exc, verbose=False, stream=None):

@@ -1,5 +1,7 @@
 """How `rig` commands print: one JSON value with --json, aligned text otherwise, progress on stderr."""
 import json
+import os
+import shutil
 import sys
 import time
 
@@ -21,6 +23,11 @@ def _plain(value):
     raise TypeError(f"cannot write {type(value).__name__} as JSON")
 
 
+def plural(count, noun):
+    """`1 shot`, `2 shots`."""
+    return f"{count} {noun}" if count == 1 else f"{count} {noun}s"
+
+
 def table(rows, headers, align=None):
     """Rows of cells as aligned text lines (numbers right-aligned unless `align` says otherwise)."""
     cells = [[str(h) for h in headers]] + [["" if c is None else str(c) for c in row] for row in rows]
@@ -37,7 +44,9 @@ def table(rows, headers, align=None):
 class Progress:
     """One self-updating status line on a terminal's stderr; plain lines, less often, elsewhere.
 
-    Quiet when `enabled` is false (--json), so scripts see only their JSON on stdout.
+    Quiet when `enabled` is false (--json), so scripts see only their JSON on stdout. On a
+    terminal the live line is cut to the terminal's width: a line that wrapped could no longer
+    be redrawn in place by a carriage return, and every update would scroll the screen.
     """
 
     def __init__(self, enabled=True, stream=None, interval_s=0.5):
@@ -56,12 +65,23 @@ class Progress:
             return
         self._last = now
         if self.is_tty:
+            columns = self._columns()
+            if columns:
+                text = text[:columns - 1]
             pad = max(0, self._width - len(text))
             self.stream.write("\r" + text + " " * pad)
             self._width = len(text)
         else:
             self.stream.write(text + "\n")
         self.stream.flush()
+
+    def _columns(self):
+        """The terminal's width, or None when it does not say (a pty nobody sized reports 0)."""
+        try:
+            columns = os.get_terminal_size(self.stream.fileno()).columns
+        except (AttributeError, OSError, ValueError):
+            columns = shutil.get_terminal_size((0, 0)).columns
+        return columns if columns > 1 else None
 
     def done(self, text=None):
         """End the live line (optionally replacing it with `text`)."""

@@ -45,12 +45,22 @@ def _flag(text: str) -> bool:
     return text == "1"
 
 
-# option -> (parser, description)
+def _within(parse, low, high):
+    """`parse`, refusing values outside low..high (those the harness or the firmware refuses)."""
+    def checked(text):
+        value = parse(text)
+        if not low <= value <= high:
+            raise ValueError(text)
+        return value
+    return checked
+
+
+# option -> (parser, description); the ranges are enc_ppr's (protocol spec) and the harness's
 OPTIONS = {
-    "ppr": (int, "encoder pulses per revolution, 0 = no encoders"),
+    "ppr": (_within(int, 0, 64), "encoder pulses per revolution 0..64, 0 = no encoders"),
     "encoders": (_flag, f"1 = encoders fitted ({DEFAULT_PPR} ppr), 0 = none"),
     "eeprom": (str, "EEPROM file, or 'none'"),
-    "speed": (float, "simulated / real time, 0 = as fast as possible"),
+    "speed": (_within(float, 0, 1000), "simulated / real time 0..1000, 0 = as fast as possible"),
     "elf": (str, "firmware image"),
     "seed": (int, "line-noise seed"),
     "no_load_hz": (_pair, "no-load speed A[,B]"),
@@ -58,7 +68,7 @@ OPTIONS = {
     "deadband": (_pair, "deadband A[,B]"),
     "coast_tau": (_pair, "coast time constant A[,B]"),
     "brake_tau": (_pair, "brake time constant A[,B]"),
-    "ball": (float, "ball coupling rate 1/s"),
+    "ball": (_within(float, 0, 1000), "ball coupling rate 0..1000 1/s"),
     "factory": (_flag, "1 = configure a new EEPROM for the emulated encoders, 0 = leave it blank"),
 }
 

@@ -3,7 +3,8 @@
 Per setting, over its measured shots (status 'ok'):
     mean spin and distance                      (Table 4's "average")
     unc = (max - min) / 2                       (the essay's uncertainty)
-    std = sample standard deviation (n - 1)     (None for a single shot)
+    std = sample standard deviation (n - 1)
+(unc and std are None for a single shot: one shot says nothing about the scatter)
 The model is evaluated at the setting's MEAN MEASURED spin, which is how Graph 4 sets each
 averaged point against the model curve; residual = measured mean - prediction. The overall
 RMS is over the settings' residuals; the per-shot RMS (each shot against the model at its own
@@ -25,10 +26,10 @@ class SettingSummary:
     setting_hz: float
     n: int
     spin_hz: float
-    spin_unc_hz: float
+    spin_unc_hz: float | None
     spin_std_hz: float | None
     distance_m: float
-    distance_unc_m: float
+    distance_unc_m: float | None
     distance_std_m: float | None
     first_bounce_m: float | None
     first_bounce_n: int
@@ -47,12 +48,15 @@ def fixed(value: float | None, places: int, sign: bool = False) -> str:
     return f"+{text}" if sign and not text.startswith("-") else text
 
 
-def _spread(values: list[float]) -> tuple[float, float, float | None]:
+def _spread(values: list[float]) -> tuple[float, float | None, float | None]:
     n = len(values)
     mean = math.fsum(values) / n
+    if n == 1:
+        return mean, None, None
     unc = (max(values) - min(values)) / 2
-    std = math.sqrt(math.fsum((v - mean) ** 2 for v in values) / (n - 1)) if n > 1 else None
+    std = math.sqrt(math.fsum((v - mean) ** 2 for v in values) / (n - 1))
     return mean, unc, std
+
 
 
 def measured_shots(log: ShotLog, session: Session) -> list[Shot]:
@@ -122,7 +126,7 @@ def as_records(rows: list[SettingSummary]) -> list[dict]:
 
 
 def as_text(session: Session, rows: list[SettingSummary], sim_options, n_shots: int, per_shot_rms: float) -> str:
-    from .output import table
+    from .output import plural, table
     first = any(r.first_bounce_m is not None for r in rows)
     cells = [[fixed(r.setting_hz, 2), r.n, fixed(r.spin_hz, 2), fixed(r.spin_unc_hz, 2), fixed(r.spin_std_hz, 2),
               fixed(r.distance_m, 3), fixed(r.distance_unc_m, 3), fixed(r.distance_std_m, 3)]
@@ -132,14 +136,14 @@ def as_text(session: Session, rows: list[SettingSummary], sim_options, n_shots: 
         + ["model m", "resid m"]
     setting_rms = rms(r.residual_m for r in rows)
     return "\n".join([
-        f"session {session.name}: {n_shots} measured shots at {len(rows)} settings; "
+        f"session {session.name}: {plural(n_shots, 'measured shot')} at {plural(len(rows), 'setting')}; "
         f"model {model_label(sim_options)} at each setting's mean measured spin",
-        "± = (max - min) / 2 as in the essay's Table 4; std = sample standard deviation",
+        "± = (max - min) / 2 as in the essay's Table 4; std = sample standard deviation (blank for one shot)",
         "",
         table(cells, headers, align=[">"] * len(headers)),
         "",
-        f"RMS residual {fixed(setting_rms, 3)} m over {len(rows)} settings "
-        f"({fixed(per_shot_rms, 3)} m over {n_shots} shots at their own measured spin)",
+        f"RMS residual {fixed(setting_rms, 3)} m over {plural(len(rows), 'setting')} "
+        f"({fixed(per_shot_rms, 3)} m over {plural(n_shots, 'shot')} at their own measured spin)",
     ])
 
 

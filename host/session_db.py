@@ -32,6 +32,25 @@ class ShotLogError(BadInput):
     """A shot-log problem the user must fix: one line, exit code 2 (bad input: the file or name)."""
 
 
+class NoShotLog(ShotLogError):
+    """A command that only reads the log (or needs a session in it) found no log file."""
+
+    def __init__(self, path, given):
+        self.given = given
+        super().__init__(f"no shot log at {path}: check --db / RIG_DB (`rig session new` or `rig session import` "
+                         "start one there)" if given else
+                         f"no sessions yet ({path} does not exist): `rig session new NAME --spins ...` or "
+                         "`rig session import --essay essay`")
+
+
+class SessionExists(ShotLogError):
+    """A new session would take the name of one in the log."""
+
+    def __init__(self, name, fix):
+        super().__init__(f"session {name!r} already exists: {fix} or see it with `rig session show {name}`")
+        self.name = name
+
+
 def data_dir() -> Path:
     """$XDG_DATA_HOME/spinrig (default ~/.local/share/spinrig)."""
     base = os.environ.get("XDG_DATA_HOME") or os.path.join(os.path.expanduser("~"), ".local", "share")
@@ -194,10 +213,16 @@ SHOT_IMPORT_FIELDS = tuple(c for c in SHOT_COLUMNS if c != "id")
 # ------------------------------------------------------------------------------------ the log
 
 class ShotLog:
-    """The open shot log. Use as a context manager; every write is its own transaction."""
+    """The open shot log. Use as a context manager; every write is its own transaction.
 
-    def __init__(self, path: Path | str | None = None):
+    create=False is for commands that read the log or need a session already in it: a missing
+    file raises NoShotLog instead of leaving a new empty log (and folders) behind a typo in --db.
+    """
+
+    def __init__(self, path: Path | str | None = None, *, create: bool = True):
         self.path = Path(path) if path else default_db_path()
+        if not create and not self.path.exists():
+            raise NoShotLog(self.path, given=bool(path))
         self.path.parent.mkdir(parents=True, exist_ok=True)
         try:
             # isolation_level=None: no implicit transactions; each write opens BEGIN IMMEDIATE.
@@ -262,8 +287,7 @@ class ShotLog:
                        created_at: str | None = None, shots: list[dict] = ()) -> Session:
         """A new session with its plan and, when imported, its shots: all or nothing."""
         if self._session_row(name):
-            raise ShotLogError(f"session {name!r} already exists: choose another name "
-                               f"or see it with `rig session show {name}`")
+            raise SessionExists(name, "choose another name")
         try:
             with self.transaction():
                 cur = self.db.execute(

@@ -142,7 +142,7 @@ def import_file(log: ShotLog, path: Path, *, name: str | None) -> Session:
         text = path.read_text(encoding="utf-8")
     except (OSError, UnicodeDecodeError) as exc:
         raise ShotLogError(f"cannot read {path}: {exc}") from None
-    if text.lstrip().startswith("{"):
+    if text.lstrip().startswith("{") or path.suffix.lower() == ".json":
         try:
             doc = json.loads(text)
         except json.JSONDecodeError as exc:

@@ -249,9 +249,11 @@ class CampaignRun:
                 a, b = result.measured_hz
                 from .forecast import forecast
                 again = forecast((a + b) / 2, self.settings.sim_options)
-                unverified = f" ({OPEN_LOOP_NOTE})" if result.reading.open_loop else ""
+                open_loop = result.reading.open_loop
+                unverified = f" ({OPEN_LOOP_NOTE})" if open_loop else ""
                 self.screen.say(f"READY after {result.time_to_ready_s:.1f} s: A {a:+.2f} Hz, B {b:+.2f} Hz"
-                                f"{unverified}; at the measured spin: {again.line()}")
+                                f"{unverified}; at the {'estimated' if open_loop else 'measured'} spin: "
+                                f"{again.line()}")
                 return result
             a, b = result.measured_hz
             self.screen.say(f"not READY within {self.settings.spinup_timeout_s:g} s "
@@ -330,7 +332,7 @@ class CampaignRun:
                                         lambda t: parse_distance(t, ruler_m=self.settings.ruler_m))
             first = None
             if self.settings.ask_first_bounce:
-                first, first_entry = self._ask("1st bounce [same units, Enter = not measured]",
+                first, first_entry = self._ask("1st bounce [3.31 | 331cm | px:P/ruler:R, Enter = not measured]",
                                                lambda t: self._first_bounce(t, distance), optional=True)
                 entry += f"; 1st {first_entry}" if first is not None else ""
             default = f"Enter = motors {motors:+.2f}" if motors is not None else f"Enter = setting {slot.setting_hz:+g}"

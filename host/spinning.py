@@ -145,8 +145,9 @@ def fire_shot(rig, target_hz, wait_for_manual_valve=None, shot_timeout_s=3.0):
     """ARM then FIRE; returns the Shot once the device reports it.
 
     With no valve fitted the FIRE reply has valve_ms = 0: `wait_for_manual_valve()` is then
-    called (it tells the operator to open the valve and returns when they say they did); the
-    moment and the speeds read at that moment are recorded.
+    called (it tells the operator to open the valve and returns True when they say they did);
+    the moment and the speeds read at that moment are recorded. When it returns False (the
+    operator did not open the valve) there is no shot: None.
     """
     events = rig.events
     events.drain()
@@ -156,7 +157,8 @@ def fire_shot(rig, target_hz, wait_for_manual_valve=None, shot_timeout_s=3.0):
     shot = Shot(shot=reply.shot, target_hz=target_hz, measured_hz=(float("nan"),) * 2,
                 valve_ms=int(round(reply.valve_s * 1000)), fired_at=fired_at)
     if reply.manual and wait_for_manual_valve is not None:
-        wait_for_manual_valve()
+        if not wait_for_manual_valve():
+            return None
         shot.opened_at = time.time()
         shot.opened_hz = rig.client.status().measured_hz
     event = events.wait_for("SHOT", timeout=shot_timeout_s, where=lambda m: m["shot"] == shot.shot)

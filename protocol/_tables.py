@@ -97,7 +97,7 @@ ERRORS = (
     (11, 'UNKNOWN_KEY', 'No config key with that id.'),
     (12, 'EEPROM', 'EEPROM write could not be verified.'),
     (13, 'FRAME_TOO_LONG', 'The line exceeded max_frame_bytes and was discarded.'),
-    (14, 'NO_ENCODERS', 'This request needs encoders (enc_ppr > 0).'),
+    (14, 'NO_ENCODERS', 'This request needs encoders (enc_ppr > 0). No 1.0 request answers with it: reserved, and kept so the table (and the schema hash) stays as 1.0 shipped.'),
 )
 
 # fields are (name, kind, min, max, unit, doc)
@@ -178,7 +178,7 @@ REQUESTS = (
         ('value', 'config_value', -2147483648, 2147483647, '', 'Its current value.'),
     )),
     ('CFG_SAVE', 0, 'Write the RAM config to EEPROM (with version and CRC), then verify it.', (), (
-        ('bytes', 'int', 0, 1024, '', 'Bytes written.'),
+        ('bytes', 'int', 0, 1024, '', 'Size of the EEPROM image, verified byte by byte (bytes that already hold their value are not rewritten).'),
     )),
     ('CFG_RESET', 0, 'Load the defaults into RAM (CFG_SAVE persists them). Only while the motors are off.', (), (
         ('count', 'int', 0, 255, '', 'Keys reset.'),

@@ -8,10 +8,10 @@ from ._tables import ESTOP_BYTE, MAX_FIELDS, MAX_FRAME_BYTES, SEQ_MAX
 from .catalog import EVENTS, REQUESTS, ProtocolError
 from .crc import crc16
 from .message import NAK_FIELDS, Message, ack, check_fields, event, make_nak, nak, request
+from .schema import INT32_MAX, INT32_MIN
 
 BODY_MAX = MAX_FRAME_BYTES - 2        # bytes between '$' and '\n'
 LINE_CAP = MAX_FRAME_BYTES - 1        # ... plus the optional '\r'
-INT32_MIN, INT32_MAX = -(2**31), 2**31 - 1
 REPLY_NAMES = ("ACK", "NAK")
 
 _SPECIAL = re.compile(rb"[$\n" + re.escape(bytes([ESTOP_BYTE])) + rb"]")

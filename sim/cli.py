@@ -77,7 +77,7 @@ def predict(ctx, spin, sim_options, method, samples, seed, as_json, plot):
                   if method else None)
         if plot:
             from spinrig.sim.plots import plot_trajectory
-            plot_trajectory(result, plot)
+            plot_trajectory(result, plot, spread=spread)
     if _wants_json(ctx, as_json):
         doc = result.to_dict()
         if spread is not None:
@@ -91,12 +91,30 @@ def predict(ctx, spin, sim_options, method, samples, seed, as_json, plot):
             ("1st bounce at", f"{result.first_bounce_m:.3f} m   after {result.flight_times_s[0]:.3f} s, "
                               f"then {result.flight_times_s[1]:.3f} s to the 2nd"),
             ("bounce velocity", f"({v.vx_in:.2f}, {v.vy_in:+.2f}) → ({v.vx_out:.2f}, {v.vy_out:+.2f}) m/s"),
-            ("spin after it", f"{result.spin_after_bounce_hz:+.1f} Hz ({sense(result.spin_after_bounce_hz)})"))
-    for label, value in rows:
+            ("spin after it", f"{result.spin_after_bounce_hz:+.1f} Hz ({sense(result.spin_after_bounce_hz)})"),
+            ("model check", _model_check(sim_options)))
+    for label, value in rows if rows[-1][1] else rows[:-1]:
         click.echo(f"  {label:<16}{value}")
     click.echo(render_trajectory(result))
     if plot:
         click.echo(f"plot: {plot}")
+
+
+def _model_check(sim_options):
+    """How far the profile's own fit missed the measured shots of settings it never saw (its
+    leave-one-setting-out RMS): the honest error of a prediction, beside the parameter spread.
+    None where no such figure applies (the essay model, --set overrides, another model or aero)."""
+    if sim_options.resolved_model() == "essay" or sim_options.params:
+        return None
+    profile = load_profile(sim_options.profile)
+    prov = profile.provenance
+    if "loo_rms_m" not in prov:
+        return f"profile {profile.name} records no fit to measurements: `rig table --measured` compares it"
+    if (profile.model or "slide") != sim_options.resolved_model() or prov.get("aero", "stepanek") != sim_options.aero:
+        return None
+    data = prov.get("source") or (f"session {prov['session']}" if "session" in prov else "its data")
+    data = data.split(",")[0]
+    return f"± {prov['loo_rms_m']:.3f} m per shot at an unmeasured spin (leave-one-setting-out on {data})"
 
 
 def _spins(start, stop, step):
@@ -155,7 +173,7 @@ def table(ctx, start, stop, step, sim_options, measured, method, as_csv, as_json
             rows, text = _model_rows(_spins(start, stop, step), sim_options, method)
             flat = rows
         if plot:
-            _plot_table(plot, start, stop, sim_options, measured)
+            _plot_table(plot, start, stop, sim_options, measured, band=_band(rows, method) if not measured else None)
     _emit(rows, flat, as_json, as_csv, text)
     if plot and not as_json:
         click.echo(f"plot: {plot}", err=as_csv)
@@ -245,7 +263,17 @@ def _fit_note(profile_name):
     return "\n  ".join(lines)
 
 
-def _plot_table(path, start, stop, sim_options, measured):
+def _band(rows, method):
+    """The table's uncertainty columns as a shaded band for the plot (None without --uncertainty)."""
+    if not method or len(rows) < 2:
+        return None
+    low, high, words = (("min_m", "max_m", "minmax spread") if method == "minmax"
+                        else ("ci95_low_m", "ci95_high_m", "95 % interval (Monte Carlo)"))
+    return ([r["spin_hz"] for r in rows], [r[low] for r in rows], [r[high] for r in rows],
+            f"{words} of the parameters' ±")
+
+
+def _plot_table(path, start, stop, sim_options, measured, band=None):
     from spinrig import sim
     from spinrig.sim.datasets import essay_table4
     from spinrig.sim.plots import plot_graph4
@@ -256,7 +284,7 @@ def _plot_table(path, start, stop, sim_options, measured):
     for model in models:
         label = "essay program (Table 1)" if model == "essay" else f"{model}, profile {sim_options.profile}"
         curves[label] = (spins, sim.predict_many(spins, model=model, **options).distance_m)
-    plot_graph4(curves, path, measured=essay_table4() if measured else None,
+    plot_graph4(curves, path, measured=essay_table4() if measured else None, band=band,
                 title="Distance to the second bounce: the essay's measurements and the models" if measured else None)
 
 

@@ -16,8 +16,19 @@ def _pyplot():
     return plt
 
 
-def plot_trajectory(results, path, title=None):
-    """Side view of each flight (m, true aspect ratio) with both bounces marked; writes `path`."""
+def interval(spread):
+    """(low, high, words) of an Uncertainty: minmax's extremes, or mc's 95 % interval."""
+    if spread.method == "mc":
+        return spread.ci95_m[0], spread.ci95_m[1], "95 % interval, Monte Carlo"
+    return spread.min_m, spread.max_m, "minmax"
+
+
+def plot_trajectory(results, path, title=None, spread=None):
+    """Side view of each flight (m, true aspect ratio) with both bounces marked; writes `path`.
+
+    spread: an Uncertainty of the (single) result's distance, drawn as an interval bar on the
+    ground at the second bounce and named in its label.
+    """
     from spinrig.sim.picture import with_trajectory
     plt = _pyplot()
     results = [with_trajectory(r) for r in (results if isinstance(results, (list, tuple)) else [results])]
@@ -30,13 +41,19 @@ def plot_trajectory(results, path, title=None):
         ax.plot([0], [r.trajectory.y[0]], "o", color=line.get_color(), ms=8)
         for name, x in (("1st bounce", r.first_bounce_m), ("2nd bounce", r.distance_m)):
             ax.plot([x], [radius], "v", color=line.get_color(), ms=9)
-            ax.annotate(f"{name} {x:.3f} m", (x, 0), xytext=(0, -16 * (1 + results.index(r))),
+            text = f"{name} {x:.3f} m"
+            if spread is not None and name == "2nd bounce":
+                low, high, words = interval(spread)
+                ax.errorbar([x], [0], xerr=[[x - low], [high - x]], fmt="none", ecolor=line.get_color(),
+                            elinewidth=3, capsize=6, alpha=0.7)
+                text += f"\n{low:.3f} .. {high:.3f} m ({words})"
+            ax.annotate(text, (x, 0), xytext=(0, -16 * (1 + results.index(r))),
                         textcoords="offset points", ha="center", va="top", fontsize=10, color=line.get_color())
     ax.set_xlabel("horizontal distance from the launch point (m)")
     ax.set_ylabel("height of the ball's centre (m)")
     ax.set_aspect("equal")
     top = max(max(r.trajectory.y) for r in results)
-    ax.set_ylim(-0.12 - 0.1 * len(results), top * 1.35)
+    ax.set_ylim(-0.12 - 0.1 * len(results) - (0.1 if spread is not None else 0), top * 1.35)
     ax.set_xlim(-0.1, max(r.distance_m for r in results) * 1.13)
     ax.grid(alpha=0.3)
     ax.legend(loc="upper right", fontsize=9)
@@ -46,18 +63,20 @@ def plot_trajectory(results, path, title=None):
     return path
 
 
-def plot_graph4(curves, path, measured=None, title=None, measured_label="essay Table 4", shots=None):
+def plot_graph4(curves, path, measured=None, title=None, measured_label="essay Table 4", shots=None, band=None):
     """Distance to the second bounce vs spin (the essay's Graph 4).
 
     curves: {label: (spins, distances)}, drawn in colours the measurements do not use (green
     first, as the essay drew its theory); a jump larger than 0.5 m is drawn as a gap.
     measured: per-setting means (spin_hz, spin_unc_hz, distance_m, distance_unc_m: Table 4's
     rows, or a session's) with their (max - min)/2 error bars, red for topspin and blue for
-    backspin as in the essay; measured_label says whose they are in the legend.
+    backspin as in the essay (no bar where a setting has a single shot, whose unc is None);
+    measured_label says whose they are in the legend.
     shots: single trials (spin_hz, distance_m), drawn as faint dots behind the means.
     A row's or shot's setting_hz, when it has one, decides its colour (a 0 Hz setting's
     measured spin can be a hair off zero). With measurements the distance axis is zoomed onto
     them, and a curve that leaves the window says how far it goes.
+    band: (spins, low, high, label): the spread of the first curve, shaded in its colour.
     """
     import numpy as np
     plt = _pyplot()
@@ -69,8 +88,8 @@ def plot_graph4(curves, path, measured=None, title=None, measured_label="essay T
     fig, ax = plt.subplots(figsize=(10, 6), layout="constrained")
     window = None
     if measured:       # keep the measurements readable; curves beyond them are marked off scale
-        low = [m.distance_m - m.distance_unc_m for m in measured] + [s.distance_m for s in shots]
-        high = [m.distance_m + m.distance_unc_m for m in measured] + [s.distance_m for s in shots]
+        low = [m.distance_m - (m.distance_unc_m or 0) for m in measured] + [s.distance_m for s in shots]
+        high = [m.distance_m + (m.distance_unc_m or 0) for m in measured] + [s.distance_m for s in shots]
         window = (min(low) - 0.4, max(high) + 0.5)
     for i, (label, (spins, distances)) in enumerate(curves.items()):
         spins, distances = np.asarray(spins, float), np.asarray(distances, float)
@@ -80,6 +99,9 @@ def plot_graph4(curves, path, measured=None, title=None, measured_label="essay T
         jumps = np.nonzero(np.abs(np.diff(distances)) > 0.5)[0] + 1
         spins, distances = np.insert(spins, jumps, np.nan), np.insert(distances, jumps, np.nan)
         ax.plot(spins, distances, styles[i % len(styles)], color=colours[i % len(colours)], lw=2, label=label)
+    if band is not None:
+        spins, low, high, label = band
+        ax.fill_between(spins, low, high, color=colours[0], alpha=0.2, lw=0, label=label)
     if window:
         ax.set_ylim(*window)
 
@@ -92,7 +114,7 @@ def plot_graph4(curves, path, measured=None, title=None, measured_label="essay T
         rows = [m for m in measured if belongs(setting(m))]
         if rows:
             ax.errorbar([m.spin_hz for m in rows], [m.distance_m for m in rows],
-                        xerr=[m.spin_unc_hz for m in rows], yerr=[m.distance_unc_m for m in rows],
+                        xerr=[m.spin_unc_hz or 0 for m in rows], yerr=[m.distance_unc_m or 0 for m in rows],
                         fmt="o", color=color, ms=7, capsize=4,
                         label=f"measured mean ± (max-min)/2, {kind} ({measured_label})")
     ax.axvline(0, color="0.6", lw=0.8)

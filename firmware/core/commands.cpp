@@ -75,15 +75,15 @@ uint8_t fire(const int32_t *, uint32_t now_ms, int32_t *reply) {
 
 uint8_t cfg_get(const int32_t *args, uint32_t, int32_t *reply) {
   reply[PROTO_REPLY_CFG_GET_KEY] = args[PROTO_ARG_CFG_GET_KEY];
-  return config.get_by_id((uint8_t)args[PROTO_ARG_CFG_GET_KEY], &reply[PROTO_REPLY_CFG_GET_VALUE]);
+  return config.get_by_id(args[PROTO_ARG_CFG_GET_KEY], &reply[PROTO_REPLY_CFG_GET_VALUE]);
 }
 
 uint8_t cfg_set(const int32_t *args, uint32_t, int32_t *reply) {
   int32_t key = args[PROTO_ARG_CFG_SET_KEY], value = args[PROTO_ARG_CFG_SET_VALUE];
   int32_t ignored;
-  if (uint8_t code = config.get_by_id((uint8_t)key, &ignored)) return code;
+  if (uint8_t code = config.get_by_id(key, &ignored)) return code;  // UNKNOWN_KEY before WRONG_STATE
   if (uint8_t code = config_locked()) return code;
-  if (uint8_t code = config.set_by_id((uint8_t)key, value)) return code;
+  if (uint8_t code = config.set_by_id(key, value)) return code;
   config_changed();
   reply[PROTO_REPLY_CFG_SET_KEY] = key;
   reply[PROTO_REPLY_CFG_SET_VALUE] = value;
@@ -183,7 +183,5 @@ void command_hello(int32_t *fields) {
   fields[PROTO_REC_HELLO_MOTORS] = RIG_MOTORS;
   fields[PROTO_REC_HELLO_BOOT_COUNT] = core_boot.boot_count;
   fields[PROTO_REC_HELLO_RESET_CAUSE] = core_boot.reset_cause;
-#ifdef PROTO_REC_HELLO_CONFIG_STATUS
   fields[PROTO_REC_HELLO_CONFIG_STATUS] = config.status();
-#endif
 }

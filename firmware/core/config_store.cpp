@@ -30,7 +30,8 @@ Row row(uint8_t index) {
   return r;
 }
 
-int16_t index_of(uint8_t id) {
+// The id as it came off the wire, all 32 bits: a narrowing cast would make id 257 key 1.
+int16_t index_of(int32_t id) {
   for (uint8_t i = 0; i < CFG_COUNT; i++) {
     if (row(i).id == id) return i;
   }
@@ -57,14 +58,14 @@ uint8_t ConfigStore::reset_to_defaults() {
   return CFG_COUNT;
 }
 
-uint8_t ConfigStore::get_by_id(uint8_t id, int32_t *value) const {
+uint8_t ConfigStore::get_by_id(int32_t id, int32_t *value) const {
   int16_t index = index_of(id);
   if (index < 0) return PROTO_ERR_UNKNOWN_KEY;
   *value = values_[index];
   return 0;
 }
 
-uint8_t ConfigStore::set_by_id(uint8_t id, int32_t value) {
+uint8_t ConfigStore::set_by_id(int32_t id, int32_t value) {
   int16_t index = index_of(id);
   if (index < 0) return PROTO_ERR_UNKNOWN_KEY;
   if (!valid((uint8_t)index, value)) return PROTO_ERR_OUT_OF_RANGE;

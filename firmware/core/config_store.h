@@ -24,9 +24,10 @@ class ConfigStore {
   uint8_t reset_to_defaults();  // returns the number of keys
 
   int32_t get(CfgIndex key) const { return values_[key]; }
-  // By wire id: 0 when stored, else PROTO_ERR_UNKNOWN_KEY or PROTO_ERR_OUT_OF_RANGE.
-  uint8_t get_by_id(uint8_t id, int32_t *value) const;
-  uint8_t set_by_id(uint8_t id, int32_t value);
+  // By wire id (any int32: no such key is PROTO_ERR_UNKNOWN_KEY): 0 when read or stored, else
+  // PROTO_ERR_UNKNOWN_KEY or PROTO_ERR_OUT_OF_RANGE.
+  uint8_t get_by_id(int32_t id, int32_t *value) const;
+  uint8_t set_by_id(int32_t id, int32_t value);
   static uint8_t id_at(uint8_t index);
 
   // Non-blocking save: save_begin(), then save_step() from the main loop until it is not BUSY.

@@ -62,7 +62,7 @@ frame_result_t frame_rx_byte(frame_rx_t *rx, uint8_t byte, frame_request_t *out,
                              uint8_t *err_code, int16_t *err_seq);
 
 // Index of the first argument outside its spec range, or -1 when all are in range. A config
-// value (CFG_SET) spans int32 here: check it against the key's own range (proto_cfg_row).
+// value (CFG_SET) spans int32 here: the config store checks it against the key's own range.
 int8_t frame_first_bad_arg(const frame_request_t *req);
 
 uint16_t frame_crc16(const char *data, size_t len);   // CRC-16/CCITT-FALSE; "123456789" -> 0x29B1

@@ -8,8 +8,10 @@
 // limit rather than by an error spike that the integrator would then unwind as overshoot.
 // The integrator sees the full error r − y, so the steady state is exact whatever b is; it then
 // holds kp·(1 − b)·r plus the feed-forward's model error.
-// Fixed point, not float: every quantity is an exact integer in these units, the products fit
-// 32 bits, and avr-gcc's soft-float would cost 1-2 KB of the 16 KB flash budget.
+// Fixed point, not float: every quantity is an exact integer in these units, and avr-gcc's
+// soft-float would cost 1-2 KB of the 16 KB flash budget. The products fit 32 bits because the
+// inputs are bounded: |r| <= max_mhz, |y| <= RIG_SPEED_MAX_MHZ (the estimator caps it), so
+// |e| <= 140000 mHz, ki·e + the integral's bound < 2^31 and kp·e < 2^31 at the spec's largest gains.
 // Units: kp [‰/Hz] · e [mHz] = 1e-6 of full duty = ppm, directly. The integral is kept as
 // Σ ki·e (ppm · RIG_TICK_HZ) so no fraction is lost per tick, and divided on use.
 // Anti-windup by clamping (conditional integration): the integral does not grow while the
@@ -18,8 +20,12 @@
 #include "pi_controller.h"
 
 #include "fw_defaults.h"
+#include "protocol_gen.h"
 
 static const int32_t INTEGRAL_MAX = RIG_DUTY_FULL * RIG_TICK_HZ;
+static const int64_t ERROR_MAX = PROTO_CFG_MAX_MHZ_MAX + RIG_SPEED_MAX_MHZ, INT32_TOP = 0x7FFFFFFFL;
+static_assert(PROTO_CFG_KI_MAX * ERROR_MAX + INTEGRAL_MAX <= INT32_TOP && PROTO_CFG_KP_MAX * ERROR_MAX <= INT32_TOP,
+              "the PI's products must fit 32 bits");
 
 int32_t PiController::integral_ppm() const { return integral_ / RIG_TICK_HZ; }
 

@@ -57,12 +57,6 @@ static const char *cpu_state_name(int state)
 	}
 }
 
-static const char *reset_cause_name(reset_cause_t c)
-{
-	static const char *names[] = {"power-on", "external", "watchdog"};
-	return names[c];
-}
-
 /* motor selector: a, b or both (default both); bit 0 = A, bit 1 = B */
 static int parse_motors(int argc, char **argv, int index)
 {

@@ -95,6 +95,7 @@ typedef struct {
 } control_t;
 
 typedef enum { RESET_POWER_ON = 0, RESET_EXTERNAL, RESET_WATCHDOG } reset_cause_t;
+const char *reset_cause_name(reset_cause_t cause);  /* "power-on", "external", "watchdog" */
 
 typedef struct rig_t {
 	avr_t *avr;

@@ -238,15 +238,20 @@ static avr_cycle_count_t io_tick(avr_t *avr, avr_cycle_count_t when, void *param
 	return when + rig_cycles(rig, 1e-6 * RIG_IO_PERIOD_US);
 }
 
+const char *reset_cause_name(reset_cause_t cause)
+{
+	static const char *names[] = {"power-on", "external", "watchdog"};
+	return names[cause];
+}
+
 static void trace_reset(rig_t *rig)
 {
 	if (!rig->trace)
 		return;
-	static const char *causes[] = {"power-on", "external", "watchdog"};
 	char buf[160];
 	json_t j;
 	rig_event_begin(rig, &j, buf, sizeof buf, "reset", rig->avr->cycle);
-	j_str(&j, "cause", causes[rig->last_reset_cause]);
+	j_str(&j, "cause", reset_cause_name(rig->last_reset_cause));
 	j_int(&j, "mcusr", rig->last_reset_mcusr);
 	rig_emit(rig, j_finish(&j));
 }

@@ -177,16 +177,23 @@ static void tx_deliver(rig_t *rig, uint8_t byte, avr_cycle_count_t t)
 
 /* ---- AVR -> host ---- */
 
+/* the oldest byte in flight reaches the host at cycle t */
+static void inflight_deliver_oldest(rig_t *rig, avr_cycle_count_t t)
+{
+	uart_bridge_t *u = &rig->uart;
+	tx_deliver(rig, u->inflight[u->inflight_head].byte, t);
+	u->inflight_head = (u->inflight_head + 1) % RIG_TX_INFLIGHT;
+	u->inflight_len--;
+}
+
 static void on_uart_output(struct avr_irq_t *irq, uint32_t value, void *param)
 {
 	rig_t *rig = param;
 	uart_bridge_t *u = &rig->uart;
 	(void)irq;
 	avr_cycle_count_t release = rig->avr->cycle + byte_cycles(rig);
-	if (u->inflight_len == RIG_TX_INFLIGHT) {
-		tx_deliver(rig, (uint8_t)value, rig->avr->cycle);
-		return;
-	}
+	if (u->inflight_len == RIG_TX_INFLIGHT)  /* no room: the oldest goes early, the order stays */
+		inflight_deliver_oldest(rig, rig->avr->cycle);
 	size_t slot = (u->inflight_head + u->inflight_len) % RIG_TX_INFLIGHT;
 	u->inflight[slot].byte = (uint8_t)value;
 	u->inflight[slot].release = release;
@@ -200,11 +207,8 @@ static avr_cycle_count_t tx_release(avr_t *avr, avr_cycle_count_t when, void *pa
 	rig_t *rig = param;
 	uart_bridge_t *u = &rig->uart;
 	(void)avr;
-	while (u->inflight_len && u->inflight[u->inflight_head].release <= when) {
-		tx_deliver(rig, u->inflight[u->inflight_head].byte, u->inflight[u->inflight_head].release);
-		u->inflight_head = (u->inflight_head + 1) % RIG_TX_INFLIGHT;
-		u->inflight_len--;
-	}
+	while (u->inflight_len && u->inflight[u->inflight_head].release <= when)
+		inflight_deliver_oldest(rig, u->inflight[u->inflight_head].release);
 	backlog_flush(rig);
 	return u->inflight_len ? u->inflight[u->inflight_head].release : 0;
 }

@@ -19,6 +19,10 @@
 
 // ---- speed measurement (single-channel encoders, rising edges)
 #define RIG_ENC_TIMEOUT_US 300000UL   // no edge for this long reads as 0 Hz (20 ppr: below 0.17 Hz)
+// Speeds above this read as this (an edge bounce, noise on the line): 4x any shaft of the rig
+// (25 Hz no-load), the wire's meas_*_mhz range, and the bound that keeps the PI's products in
+// 32 bits (pi_controller.cpp).
+#define RIG_SPEED_MAX_MHZ 100000L
 
 // ---- supervision thresholds (the timings that matter are config keys: stall_ms, hold_ms ...)
 #define RIG_DRIFT_TICKS 3             // consecutive ticks out of tolerance before READY is left

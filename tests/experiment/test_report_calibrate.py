@@ -108,6 +108,7 @@ def test_calibrate_on_the_essay_reproduces_the_shipped_rig_profile(essay):
     (["--fit", "mu,mu"], "twice"),
     (["--save-profile", "rig"], "built-in profile"),
     (["--save-profile", "bad/name"], "profile name"),
+    (["--fit", "mu", "--set", "mu=0.3"], "mu cannot be both fitted (--fit) and held (--set)"),
 ])
 def test_calibrate_refuses_what_the_data_cannot_determine(essay, args, fragment):
     line = one_line_error(rig("calibrate", "essay", *args), 2)
@@ -139,3 +140,21 @@ def test_a_saved_profile_records_its_provenance_and_works_with_every_profile_opt
     assert rig_json("aim", "3.3", "--profile", "court1", "--json")["spins_hz"]
     assert rig_json("report", "essay", "--json", "--profile", "court1")[0]["predicted_m"] == pytest.approx(
         rig_json("report", "essay", "--json")[0]["predicted_m"], abs=1e-6)
+    again = rig("calibrate", "essay", "--save-profile", "court1")
+    assert again.exit_code == 0 and "replaced the earlier profile court1" in again.stdout, "never silently"
+
+
+def test_a_setting_with_one_shot_claims_no_scatter(xdg, tmp_path):
+    path = tmp_path / "few.csv"
+    path.write_text("setting_hz,trial,spin_hz,distance_m\n4,1,4,3.2\n-4,1,-4,3.3\n-4,2,-4,3.4\n")
+    assert rig("session", "import", path).exit_code == 0
+    rows = {row["setting_hz"]: row for row in rig_json("report", "few", "--json")}
+    assert rows[4.0]["n"] == 1 and rows[4.0]["distance_unc_m"] is None and rows[4.0]["spin_unc_hz"] is None
+    assert rows[4.0]["distance_std_m"] is None
+    assert rows[-4.0]["distance_unc_m"] == pytest.approx(0.05)
+    text = rig("report", "few", "--plot", tmp_path / "few.png")
+    assert text.exit_code == 0, text.stderr
+    assert "3 measured shots at 2 settings" in text.stdout
+    single = next(line for line in text.stdout.splitlines() if line.lstrip().startswith("4.00"))
+    assert "0.000" not in single, "(max - min)/2 of one shot is no uncertainty of 0"
+    assert (tmp_path / "few.png").stat().st_size > 10_000

@@ -73,7 +73,8 @@ def test_export_json_then_import_reproduces_every_record(xdg, tmp_path):
     assert copy["session"] == {**original["session"], "name": "m2"}
     assert copy["plan"] == original["plan"] and copy["shots"] == original["shots"]
     assert len(copy["shots"]) == 5
-    assert "already exists" in one_line_error(rig("session", "import", str(path)), 2)
+    taken = one_line_error(rig("session", "import", str(path)), 2)
+    assert "already exists" in taken and f"`rig session import {path} --name NEW`" in taken
 
 
 def test_export_csv_then_import_keeps_the_measurements(xdg, tmp_path):
@@ -109,6 +110,8 @@ def test_import_refuses_files_that_are_not_sessions(xdg, tmp_path):
     assert "not a spinrig-session document" in one_line_error(rig("session", "import", str(path)), 2)
     path.write_text('{"format": "spinrig-session", "schema": 99}')
     assert "newer spinrig" in one_line_error(rig("session", "import", str(path)), 2)
+    path.write_text("garbage\n")
+    assert "invalid JSON" in one_line_error(rig("session", "import", str(path)), 2), "not read as a CSV"
 
 
 def test_a_corrupt_log_gives_one_line_and_exit_2_and_stays(xdg):
@@ -126,6 +129,18 @@ def test_db_option_and_env_choose_the_log_file(xdg, tmp_path, monkeypatch):
     assert other.exists() and rig_json("session", "list", "--json") == []
     monkeypatch.setenv("RIG_DB", str(other))
     assert [r["name"] for r in rig_json("session", "list", "--json")] == ["here"]
+
+
+def test_reading_commands_never_create_a_log_behind_a_mistyped_db(xdg, tmp_path):
+    typo = tmp_path / "nowhere" / "shots.sqlte3"
+    for args in (["session", "list"], ["session", "show", "x"], ["report", "x"], ["calibrate", "x"],
+                 ["session", "export", "x"]):
+        line = one_line_error(rig(*args, "--db", str(typo)), 2)
+        assert f"no shot log at {typo}" in line and "--db" in line, args
+    assert not typo.parent.exists()
+    default = xdg["data"] / "spinrig"
+    assert rig_json("session", "list", "--json") == [] and not default.exists()
+    assert "no sessions yet" in one_line_error(rig("report", "essay"), 2) and not default.exists()
 
 
 @pytest.mark.parametrize("args, expected", [

@@ -61,8 +61,7 @@ def test_config_with_a_bad_crc_in_the_eeprom_file_is_replaced_by_defaults(tmp_pa
     with powered_on(eeprom) as (client, hello):
         assert "CONFIG_DEFAULTS" in client.status().flags
         assert client.config_get("kp") == P.config_key("kp").default
-        if "config_status" in hello.fields:
-            assert hello.fields["config_status"] == P.CONFIG_STATUS.value("BAD_CRC")
+        assert hello.config_status == "BAD_CRC"
 
 
 def test_line_noise_never_breaks_the_next_exchange(rig):

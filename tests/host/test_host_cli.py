@@ -77,8 +77,11 @@ def test_main_returns_the_exit_code_instead_of_exiting(capsys):
     (["--baud", "12", "status"], "not a standard rate"),
     (["--port", "emu://?bogus=1", "status"], "option 'bogus' unknown; valid options: ppr"),
     (["--port", "emu://?ppr=lots", "status"], "ppr='lots' is invalid"),
+    (["--port", "emu://?speed=-1", "status"], "speed='-1' is invalid: simulated / real time 0..1000"),
+    (["--port", "emu://?ppr=65", "status"], "ppr='65' is invalid: encoder pulses per revolution 0..64"),
     (["config", "set", "kp", "99999"], "kp must be within 0..2000"),
     (["config", "set", "kp", "fast"], "not an integer"),
+    (["config", "set", "kp", "-1"], "kp must be within 0..2000 permille/Hz, got -1"),
     (["config", "get", "lease"], "did you mean lease_ms"),
     (["tune", "--levels", "5"], "at least two levels"),
     (["nosuchcommand"], "No such command"),
@@ -90,6 +93,26 @@ def test_bad_input_exits_2_with_one_line_naming_the_fix(rig, args, fragment):
     assert line.startswith("rig")
     assert fragment in line
     assert "Traceback" not in result.output
+
+
+def test_an_env_var_is_named_in_an_error_only_when_the_value_came_from_it(rig):
+    typed = one_line(rig("--port", "foo://x", "status").stderr)
+    assert "Invalid value for '--port': 'foo://x'" in typed and "env var" not in typed
+    from_env = one_line(rig("status", env={"RIG_PORT": "foo://x"}).stderr)
+    assert "Invalid value for '--port' (env var: 'RIG_PORT'): 'foo://x'" in from_env
+
+
+@pytest.mark.parametrize("args,words", [
+    (["table", "--step", "0"], "Invalid value for '--step': 0.0 must be at least 0.01 (see `"),
+    (["session", "new", "x", "--spins", "1", "--trials", "0"], "0 must be between 1 and 100 (see"),
+    (["measure", "spin", "--frames", "0"], "0.0 must be above 0 (see"),
+    (["spin"], "Missing argument 'HZ' (see `"),
+])
+def test_click_range_and_missing_errors_read_as_one_sentence(rig, args, words):
+    result = rig(*args)
+    assert result.exit_code == errors.USAGE
+    line = one_line(result.stderr)
+    assert words in line and ". (see" not in line and "x>" not in line
 
 
 def test_a_device_path_that_does_not_exist_is_unreachable(rig):
@@ -195,6 +218,28 @@ def test_nak_is_shown_by_its_spec_name(rig, scripted):
     assert result.exit_code == errors.USAGE
     line = one_line(result.stderr)
     assert "device refused CFG_SET: WRONG_STATE" in line and "rig stop" in line
+
+
+def test_a_config_value_in_range_the_firmware_refuses_is_explained_by_its_doc(rig, scripted):
+    from spinrig import protocol
+    peer = scripted({"CFG_SET": lambda m: protocol.nak("CFG_SET", m.seq, "OUT_OF_RANGE")})
+    result = rig("--port", peer.path, "config", "set", "valve_pin", "13")
+    assert result.exit_code == errors.USAGE
+    line = one_line(result.stderr)
+    assert "the rig refused valve_pin = 13 (OUT_OF_RANGE)" in line and "8, 11, 12 or A0..A5" in line
+
+
+def test_monitor_json_names_states_flags_and_faults(rig, scripted):
+    from spinrig import protocol
+    peer = scripted(status={"state": protocol.STATES.value("FAULT"), "flags": protocol.FLAGS.mask("ENCODERS"),
+                            "faults": protocol.FAULTS.mask("STALL_A")})
+    result = rig("--json", "--port", peer.path, "monitor", "--duration", "0.5")
+    assert result.exit_code == 0, result.stderr
+    tel = [json.loads(line) for line in result.stdout.splitlines()]
+    tel = [event for event in tel if event["event"] == "TEL"]
+    assert tel, result.stdout
+    assert {(e["state"], e["state_name"]) for e in tel} == {(protocol.STATES.value("FAULT"), "FAULT")}
+    assert all(e["flag_names"] == ["ENCODERS"] and e["fault_names"] == ["STALL_A"] for e in tel)
 
 
 def test_verbose_shows_frames_on_stderr(rig, scripted):

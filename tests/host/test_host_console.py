@@ -88,3 +88,20 @@ def test_the_live_line_carries_the_callers_key_legend(ready_rig, terminal):
     assert screen.lines[-1].startswith("READY ") and screen.lines[-1].endswith("   [f]ire [s]kip [q]uit")
     status = rig.client.status()
     assert live_line(status).endswith("   [f]ire [s]top [r]espin [q]uit")
+
+
+@pytest.mark.parametrize("answer", [b"q", b"s", None], ids=["q", "s", "no answer"])
+def test_a_manual_valve_not_opened_records_no_shot(ready_rig, terminal, monkeypatch, answer):
+    rig, peer = ready_rig
+    master, stream = terminal
+    monkeypatch.setattr(console_module, "CONFIRM_TIMEOUT_S", 3.0)
+    monkeypatch.setattr(console_module, "MANUAL_VALVE_TIMEOUT_S", 0.5)
+    answers = {"fire at": b"y"} | ({">>> no valve fitted": answer} if answer else {})
+    screen = Typist(master, answers)
+    with KeyReader(stream) as keys:
+        console = OperatorConsole(rig, keys, 8.0, screen, respin=lambda: None)
+        console.fire()
+    assert [m.name for m in peer.received()].count("FIRE") == 1
+    assert console.shots == [], "only Enter says the valve was opened"
+    assert "valve not opened: no shot recorded" in screen.lines
+    assert not any(line.startswith("shot #") for line in screen.lines)

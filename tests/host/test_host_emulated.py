@@ -272,6 +272,7 @@ def test_emu_without_encoders_is_an_open_loop_rig_out_of_the_box(rig, cache_dir)
     assert result.exit_code == 0, result.output
     ready = next(line for line in result.stdout.splitlines() if line.startswith("READY after"))
     assert "open loop: speeds are feed-forward estimates, READY unverified" in ready
+    assert "predicted at the estimated +5.000 Hz" in result.stdout and "at the measured" not in result.stdout
     status = rig("--port", url, "status")
     assert "state    IDLE (OPEN_LOOP)" in status.stdout
     assert "speeds   feed-forward estimates, unverified (no encoders: open loop)" in status.stdout
@@ -308,6 +309,27 @@ def test_rig_emulator_runs_in_the_foreground_until_ctrl_c(rig, tmp_path):
         proc.kill()
     assert proc.returncode == 0
     assert rig("--port", pty_path, "status").exit_code == errors.UNREACHABLE, "the emulator is gone"
+
+
+def test_rig_emulator_takes_fault_injections_typed_on_its_stdin(rig, tmp_path):
+    proc = subprocess.Popen(rig_command("--json", "emulator", "--eeprom", "none"), env=rig_environment(tmp_path),
+                            stdin=subprocess.PIPE, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    try:
+        pty_path = json.loads(proc.stdout.readline())["pty"]
+        proc.stdin.write("inject stall a\nnonsense\n")
+        proc.stdin.flush()
+        assert json.loads(proc.stdout.readline()) == {"ok": True, "cmd": "inject", "what": "stall", "motors": "a"}
+        spun = rig("--port", pty_path, "spin", "8", "--until-ready", "--timeout", "5")
+        assert spun.exit_code == errors.DEVICE_FAULT, spun.output
+        assert "fault latched" in spun.stderr
+        proc.stdin.write("clear all\nquit\n")
+        proc.stdin.flush()
+        out, err = proc.communicate(timeout=20)
+    finally:
+        proc.kill()
+    assert proc.returncode == 0, err
+    assert json.loads(out.splitlines()[0])["what"] == "all"
+    assert "emulator: nonsense: unknown command" in err
 
 
 def test_console_fires_a_fitted_valve_for_its_pulse_length(rig, emulated_rig, tmp_path):

@@ -144,10 +144,13 @@ def test_header_constants_match_the_python_tables():
 
 
 USE_TABLES = """#include "protocol_gen.h"
-int check(uint8_t req, uint8_t id) {
+#define DEFAULT_IF(id, name, min, max, def) + ((key) == (id) ? (def) : 0)
+#define ERROR_ROW(code, name, doc) + (sizeof doc > 1 && (code) == PROTO_ERR_##name)
+int check(uint8_t req, uint8_t key) {
   proto_range_t r = proto_req_arg_range(req, 0);
-  proto_cfg_t c = proto_cfg_row((uint8_t)proto_cfg_index(id));
-  return (int)(r.min + c.def) + proto_req_nargs(req) + PROTO_CFG_LEASE_MS_DEFAULT;
+  long def = 0 PROTO_CFG_LIST(DEFAULT_IF);
+  int errors = 0 PROTO_ERROR_LIST(ERROR_ROW);
+  return (int)(r.min + def) + proto_req_nargs(req) + errors + PROTO_CFG_LEASE_MS_DEFAULT;
 }
 """
 

@@ -32,6 +32,18 @@ def test_predict_shows_distances_units_and_the_picture():
     assert "└" in result.output and "✱" in result.output
 
 
+def test_predict_says_how_well_its_profile_predicted_settings_it_never_saw():
+    shipped = sim.load_profile("rig").provenance
+    lines = run(cli.predict, -10).output.splitlines()
+    check = next(line for line in lines if line.startswith("  model check"))
+    assert f"± {shipped['loo_rms_m']:.3f} m per shot at an unmeasured spin" in check
+    assert "the essay's Tables 2-3" in check
+    physics = run(cli.predict, -10, "--profile", "physics").output
+    assert "profile physics records no fit to measurements" in physics
+    for args in (["--model", "roll"], ["--set", "mu=0.3"], ["--model", "essay"]):
+        assert "model check" not in run(cli.predict, -10, *args).output, "the fit's figure does not apply"
+
+
 def test_predict_json_is_one_object_with_the_prediction():
     doc = json.loads(run(cli.predict, 10, "--json").output)
     expected = sim.predict(10)
@@ -192,6 +204,47 @@ def test_plots_are_written(tmp_path):
     assert run(cli.predict, -10, "--plot", trajectory).exit_code == 0
     assert run(cli.table, "--measured", "--plot", graph).exit_code == 0
     _png(trajectory), _png(graph)
+
+
+@pytest.fixture
+def drawn(monkeypatch):
+    """The figures the plots save, kept open for inspection (their PNGs are still written)."""
+    import matplotlib.figure
+    figures = []
+    save = matplotlib.figure.Figure.savefig
+
+    def keep(fig, *args, **kwargs):
+        figures.append(fig)
+        return save(fig, *args, **kwargs)
+    monkeypatch.setattr(matplotlib.figure.Figure, "savefig", keep)
+    return figures
+
+
+def test_the_trajectory_plot_draws_the_asked_uncertainty_at_the_second_bounce(tmp_path, drawn):
+    doc = json.loads(run(cli.predict, -10, "--uncertainty", "minmax", "--json", "--plot", tmp_path / "t.png").output)
+    low, high = doc["uncertainty"]["min_m"], doc["uncertainty"]["max_m"]
+    (ax,) = drawn[-1].axes
+    labels = [t.get_text() for t in ax.texts]
+    assert any(f"{low:.3f} .. {high:.3f} m (minmax)" in text for text in labels), labels
+    bar = [c for c in ax.containers if c.has_xerr]
+    assert len(bar) == 1
+    (segment,) = bar[0].lines[2][0].get_segments()
+    assert segment[:, 0] == pytest.approx([low, high])
+    run(cli.predict, -10, "--plot", tmp_path / "plain.png")
+    assert not [c for c in drawn[-1].axes[0].containers if c.has_xerr], "no bar without --uncertainty"
+
+
+@pytest.mark.parametrize("method, low_key, high_key", [("minmax", "min_m", "max_m"),
+                                                       ("mc", "ci95_low_m", "ci95_high_m")])
+def test_the_table_plot_shades_the_asked_uncertainty(tmp_path, drawn, method, low_key, high_key):
+    rows = json.loads(run(cli.table, "--step", "4", "--uncertainty", method, "--json",
+                          "--plot", tmp_path / "g.png").output)
+    (ax,) = drawn[-1].axes
+    (band,) = ax.collections
+    edge = band.get_paths()[0].vertices
+    assert edge[:, 1].min() == pytest.approx(min(r[low_key] for r in rows))
+    assert edge[:, 1].max() == pytest.approx(max(r[high_key] for r in rows))
+    assert "of the parameters' ±" in band.get_label()
 
 
 def test_plotting_without_matplotlib_is_a_clear_message(tmp_path, monkeypatch):

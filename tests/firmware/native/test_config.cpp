@@ -47,6 +47,9 @@ TEST(config_set_checks_key_and_range) {
   int32_t v;
   CHECK_EQ(cfg.set_by_id(200, 1), PROTO_ERR_UNKNOWN_KEY);
   CHECK_EQ(cfg.get_by_id(0, &v), PROTO_ERR_UNKNOWN_KEY);
+  CHECK_EQ(cfg.set_by_id(256 + PROTO_CFG_ENC_PPR, 0), PROTO_ERR_UNKNOWN_KEY);  // not enc_ppr's low byte
+  CHECK_EQ(cfg.get_by_id(-256 + PROTO_CFG_KP, &v), PROTO_ERR_UNKNOWN_KEY);
+  CHECK_EQ(cfg.get(CFG_ENC_PPR), PROTO_CFG_ENC_PPR_DEFAULT);
   CHECK_EQ(cfg.set_by_id(PROTO_CFG_LEASE_MS, PROTO_CFG_LEASE_MS_MIN - 1), PROTO_ERR_OUT_OF_RANGE);
   CHECK_EQ(cfg.set_by_id(PROTO_CFG_LEASE_MS, PROTO_CFG_LEASE_MS_MAX + 1), PROTO_ERR_OUT_OF_RANGE);
   CHECK_EQ(cfg.set_by_id(PROTO_CFG_LEASE_MS, 250), 0);
@@ -83,11 +86,16 @@ TEST(config_save_writes_only_changed_bytes) {
   cfg.load();
   int passes;
   CHECK_EQ(save(cfg, &passes), ConfigStore::SAVE_DONE);
-  CHECK_EQ(board.eeprom_writes, ConfigStore::IMAGE_BYTES);
+  CHECK_EQ(board.eeprom_writes, ConfigStore::IMAGE_BYTES);  // blank: every byte differs
   board.eeprom_writes = 0;
-  CHECK_EQ(cfg.set_by_id(PROTO_CFG_ARM_MS, 7000), 0);
   CHECK_EQ(save(cfg, &passes), ConfigStore::SAVE_DONE);
-  CHECK(board.eeprom_writes <= 4);  // the value and the CRC
+  CHECK_EQ(board.eeprom_writes, 0);  // the same image again: no wear at all
+  CHECK_EQ(cfg.set_by_id(PROTO_CFG_ARM_MS, 7000), 0);  // 5000 -> 7000: 0x1388 -> 0x1B58
+  CHECK_EQ(save(cfg, &passes), ConfigStore::SAVE_DONE);
+  CHECK(board.eeprom_writes >= 2 && board.eeprom_writes <= 4);  // both bytes of the value, and the CRC's
+  ConfigStore again;
+  CHECK_EQ(again.load(), PROTO_CFGSTAT_OK);
+  CHECK_EQ(again.get(CFG_ARM_MS), 7000);
 }
 
 TEST(config_with_a_bad_crc_falls_back_to_defaults) {

@@ -6,6 +6,7 @@
 #include "feed_forward.h"
 #include "fw_defaults.h"
 #include "pi_controller.h"
+#include "protocol_gen.h"
 #include "slew_limiter.h"
 #include "speed_estimator.h"
 
@@ -89,6 +90,59 @@ TEST(estimator_ignores_edges_counted_before_reset) {
   snap.edges++;
   snap.last_edge_us = 109000;  // 5 ms later: 10 Hz
   CHECK_EQ(est(snap, 109100), 10000);
+}
+
+TEST(estimator_reads_an_edge_glitch_as_the_speed_cap) {
+  SpeedEstimator est;
+  est.reset(20);
+  EncoderSnapshot snap = {0, 0};
+  for (int i = 1; i <= 20; i++) {  // 10 Hz
+    snap.edges++;
+    snap.last_edge_us = i * 5000;
+    est(snap, snap.last_edge_us + 100);
+  }
+  snap.edges++;  // a bounce 4 µs after the last edge: 12 500 Hz taken at face value
+  snap.last_edge_us += 4;
+  CHECK_EQ(est(snap, snap.last_edge_us + 100), RIG_SPEED_MAX_MHZ);
+  snap.edges += 2;  // two edges within one micros() step
+  CHECK_EQ(est(snap, snap.last_edge_us + 100), RIG_SPEED_MAX_MHZ);
+  snap.edges++;  // the next real edge, 5 ms after the bounce
+  snap.last_edge_us += 5000;
+  CHECK_EQ(est(snap, snap.last_edge_us + 100), 10000);
+  est.reset(1);  // one edge per turn: 1e9 mHz·µs per edge, the largest
+  est(snap, snap.last_edge_us);
+  snap.edges++;  // the reference edge
+  snap.last_edge_us += 1000;
+  est(snap, snap.last_edge_us);
+  snap.edges += 60000;  // a burst of noise
+  snap.last_edge_us += 1;
+  CHECK_EQ(est(snap, snap.last_edge_us), RIG_SPEED_MAX_MHZ);
+}
+
+TEST(pi_stays_in_32_bits_at_the_largest_gains_and_errors) {
+  // Under the native build's UBSan a signed overflow aborts the test.
+  PiController pi = make_pi(PROTO_CFG_KP_MAX, PROTO_CFG_KI_MAX, PROTO_CFG_SP_WEIGHT_PM_MAX);
+  for (int i = 0; i < 3 * RIG_TICK_HZ; i++) {
+    int32_t up = pi(PROTO_CFG_MAX_MHZ_MAX, -RIG_SPEED_MAX_MHZ, RIG_DUTY_FULL, -RIG_DUTY_FULL, RIG_DUTY_FULL, 0);
+    CHECK_EQ(up, RIG_DUTY_FULL);
+  }
+  pi.reset();
+  for (int i = 0; i < 3 * RIG_TICK_HZ; i++) {
+    int32_t down = pi(-PROTO_CFG_MAX_MHZ_MAX, RIG_SPEED_MAX_MHZ, -RIG_DUTY_FULL, -RIG_DUTY_FULL, RIG_DUTY_FULL, 0);
+    CHECK_EQ(down, -RIG_DUTY_FULL);
+  }
+  CHECK(pi.integral_ppm() >= -RIG_DUTY_FULL);
+}
+
+TEST(feed_forward_never_asks_for_more_than_full_duty) {
+  FeedForward steep = {60, 20000, 60, 20000};  // 200 ‰/Hz: full duty at 4.7 Hz
+  CHECK_EQ(steep.duty_ppm(16000), RIG_DUTY_FULL);
+  CHECK_EQ(steep.duty_ppm(-16000), -RIG_DUTY_FULL);
+  CHECK_EQ(steep.duty_ppm(4000), 60000 + 800000);
+  CHECK_EQ(steep.speed_mhz(RIG_DUTY_FULL), 4700);  // what full duty gives, by the map
+  FeedForward shallow = {0, 1, 0, 1};  // 0.01 ‰/Hz: the map's inverse reads 100 kHz at full duty
+  CHECK_EQ(shallow.speed_mhz(RIG_DUTY_FULL), RIG_SPEED_MAX_MHZ);
+  CHECK_EQ(shallow.speed_mhz(-RIG_DUTY_FULL), -RIG_SPEED_MAX_MHZ);
 }
 
 TEST(feed_forward_maps_speed_to_duty_per_direction_and_back) {

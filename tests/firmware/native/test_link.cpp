@@ -59,6 +59,9 @@ TEST(bad_requests_get_the_right_nak_and_change_nothing) {
   CHECK(is_nak(rig.request("SPIN", {16001}), "SPIN", PROTO_ERR_OUT_OF_RANGE));
   CHECK(is_nak(rig.request("MOTOR", {2, 100}), "MOTOR", PROTO_ERR_OUT_OF_RANGE));
   CHECK(is_nak(rig.request("CFG_GET", {99}), "CFG_GET", PROTO_ERR_UNKNOWN_KEY));
+  CHECK(is_nak(rig.request("CFG_GET", {256 + PROTO_CFG_KP}), "CFG_GET", PROTO_ERR_UNKNOWN_KEY));
+  CHECK(is_nak(rig.request("CFG_SET", {256 + PROTO_CFG_ENC_PPR, 0}), "CFG_SET", PROTO_ERR_UNKNOWN_KEY));
+  CHECK_EQ(rig.request("CFG_GET", {PROTO_CFG_ENC_PPR}).fields[1], PROTO_CFG_ENC_PPR_DEFAULT);
   CHECK(is_nak(rig.request("CFG_SET", {PROTO_CFG_KP, 5000}), "CFG_SET", PROTO_ERR_OUT_OF_RANGE));
   CHECK(is_nak(rig.request("CFG_LIST", {CFG_COUNT}), "CFG_LIST", PROTO_ERR_OUT_OF_RANGE));
   CHECK(is_nak(rig.request("TEL_RATE", {5}), "TEL_RATE", PROTO_ERR_OUT_OF_RANGE));

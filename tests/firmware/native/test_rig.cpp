@@ -74,6 +74,19 @@ TEST(open_loop_is_ready_after_settle_ms_and_flagged) {
   CHECK_EQ(rig.request("HELLO").fields[PROTO_REC_HELLO_CAPS], 0);
 }
 
+TEST(open_loop_map_beyond_full_duty_drives_full_duty_and_says_so) {
+  SimRig rig;
+  CHECK(set(rig, PROTO_CFG_ENC_PPR, 0));
+  CHECK(set(rig, PROTO_CFG_FF_SLOPE_A_FWD, 20000));  // a weak motor: 200 ‰/Hz, full duty at 4.7 Hz
+  rig.ppr = 0;
+  CHECK(ready_at(rig, 16000));
+  CHECK_EQ(board.duty_ppm[0], RIG_DUTY_FULL);
+  std::vector<int32_t> s = rig.status();
+  CHECK_EQ(s[PROTO_REC_STATUS_DUTY_A_PM], 1000);         // within the wire's -1000..1000
+  CHECK_EQ(s[PROTO_REC_STATUS_MEAS_A_MHZ], 4700);        // the map's estimate at full duty, not the target
+  CHECK(labs(s[PROTO_REC_STATUS_MEAS_B_MHZ] - 16000) <= 20);
+}
+
 TEST(drift_leaves_ready_and_disarms) {
   SimRig rig;
   CHECK(ready_at(rig, 10000));
@@ -234,6 +247,26 @@ TEST(lease_runs_out_only_after_lease_ms_exactly) {
   rig.run_ms(1);
   CHECK_EQ(board.duty_ppm[0], 0);
   CHECK_EQ(rig.last_event("STATE").fields[2], PROTO_REASON_LEASE_EXPIRED);
+}
+
+// A bounce reads as RIG_SPEED_MAX_MHZ for one tick: the PI's sums stay in 32 bits (UBSan would
+// abort this test), one tick is too short for OVERSPEED, and the control recovers. It does cost
+// a DRIFT: the integrator takes one tick's worth of a -96 Hz error.
+TEST(an_encoder_bounce_at_speed_neither_overflows_nor_latches) {
+  SimRig rig;
+  CHECK(ready_at(rig, 4000));  // an edge every 12.5 ms, three control ticks apart
+  rig.run_ms(500);
+  uint16_t edges = rig.plant[0].encoder.edges;
+  while (rig.plant[0].encoder.edges == edges) rig.step_us(100);
+  rig.step_us(4100);  // a tick has read that edge; the next one is 8 ms away
+  rig.plant[0].encoder.edges++;  // a bounce 4 µs after it: 12.5 kHz taken at face value
+  rig.plant[0].encoder.last_edge_us += 4;
+  rig.clear_log();
+  rig.run_ms(1000);
+  CHECK(rig.events("FAULT").empty());
+  std::vector<int32_t> s = rig.status();
+  CHECK_EQ(s[PROTO_REC_STATUS_STATE], PROTO_STATE_READY);
+  CHECK(labs(s[PROTO_REC_STATUS_MEAS_A_MHZ] - 4000) <= 80);
 }
 
 TEST(lost_encoder_latches_until_clear) {

@@ -76,6 +76,14 @@ def progress(log: ShotLog, session: Session) -> Progress:
     return Progress(tuple(log.plan(session)), done, skipped, pending)
 
 
+def done_line(name: str, prog: Progress) -> str:
+    """What `session run` says when nothing is left to shoot."""
+    shots = "the only shot" if prog.n_planned == 1 else f"all {prog.n_planned} shots"
+    verb = "is" if prog.n_planned == 1 else "are"
+    return (f"{shots} of {name} {verb} done ({prog.n_done} measured, {len(prog.skipped)} skipped): "
+            f"rig report {name}")
+
+
 @contextlib.contextmanager
 def run_lock(db_path: Path, session_name: str):
     """One `session run` per session at a time (two would shoot the same slot twice).

@@ -165,8 +165,7 @@ class CampaignRun:
             prog = campaign.progress(self.log, self.session)
             todo = [s for s in prog.open_slots(self.settings.include_skipped) if s.position not in self.skipped_now]
             if not todo:
-                self.screen.say(f"all {prog.n_planned} shots of {self.session.name} are done "
-                                f"({prog.n_done} measured, {len(prog.skipped)} skipped): rig report {self.session.name}")
+                self.screen.say(campaign.done_line(self.session.name, prog))
                 return self._summary(prog, finished=True)
             slot = todo[0]
             try:

@@ -156,3 +156,16 @@ def test_random_order_is_blocked_by_trial_and_reproducible_from_its_seed():
     assert len(orders) > 5, "the order does not depend on the seed"
     as_given = campaign.plan_slots(spins, 2)
     assert [(s.setting_hz, s.trial) for s in as_given[:3]] == [(-12.0, 1), (-12.0, 2), (-7.0, 1)]
+
+
+def test_the_done_line_counts_in_words(tmp_path):
+    with ShotLog(tmp_path / "log.sqlite3") as log:
+        one = _new_session(log, "one", spins=(4.0,), trials=1)
+        log.record_measurement(_fire(log, one, log.plan(one)[0]), distance_m=3.2, spin_hz=4, spin_source="motors")
+        assert campaign.done_line("one", campaign.progress(log, one)) == \
+            "the only shot of one is done (1 measured, 0 skipped): rig report one"
+        many = _new_session(log, "many")
+        for slot in log.plan(many):
+            log.record_skip(many, slot, note="skipped by operator")
+        assert campaign.done_line("many", campaign.progress(log, many)).startswith(
+            "all 4 shots of many are done (0 measured, 4 skipped)")

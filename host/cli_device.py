@@ -44,12 +44,15 @@ def _hello_dict(hello):
             "reset_cause": list(hello.reset_cause), "config_status": hello.config_status}
 
 
+UNKNOWN_RESET = "unknown (the bootloader hides it)"     # MCUSR cleared, nothing handed over
+
+
 def _describe_rig(url, hello):
     fitted = ", ".join(["encoders" if hello.encoders else "no encoders (open loop)",
                         "valve" if hello.valve else "manual valve"])
     return (f"rig on {url}: firmware {hello.firmware_text}, protocol {hello.protocol_text} "
             f"(schema 0x{hello.schema_hash:04X}), {hello.motors} motors, {fitted}\n"
-            f"boot #{hello.boot_count}, last reset: {', '.join(hello.reset_cause) or 'unknown'}, "
+            f"boot #{hello.boot_count}, last reset: {', '.join(hello.reset_cause) or UNKNOWN_RESET}, "
             f"config {_config_status(hello.config_status)}")
 
 

@@ -117,11 +117,13 @@ def flash(options, flash_port, project_dir):
 @click.option("--speed", type=click.FloatRange(0, 1000), default=1.0, show_default=True,
               help="Simulated time per real second; 0 = as fast as possible.")
 @click.option("--elf", type=click.Path(dir_okay=False, exists=True), help="Firmware image (default: the built one).")
+@click.option("--bootloader", is_flag=True,
+              help="Boot through the Uno's bootloader (optiboot): `rig flash --port PTY` then uploads to it.")
 @click.option("--factory/--no-factory", default=True, show_default=True,
               help="Configure a new EEPROM for the emulated encoders (enc_ppr), as the rig's builder would.")
 @json_option
 @pass_options
-def emulator(options, ppr, eeprom, speed, elf, factory):
+def emulator(options, ppr, eeprom, speed, elf, bootloader, factory):
     """Run the emulated rig (the real firmware in simavr) in the foreground; print its pty.
 
     Another terminal then talks to it like to a real Uno. Ctrl-C (or typing quit) stops it
@@ -135,6 +137,7 @@ def emulator(options, ppr, eeprom, speed, elf, factory):
       rig emulator                      then: rig --port /dev/pts/N spin -10
       rig emulator --ppr 0              no encoders: open-loop spin
       rig --json emulator               {"pty": ...} on the first line
+      rig emulator --bootloader         then: rig flash --port /dev/pts/N
     \b
     Commands to type while it runs:
       inject stall a                    lock motor A's shaft (also: inject encoder b)
@@ -145,7 +148,7 @@ def emulator(options, ppr, eeprom, speed, elf, factory):
       help                              every command
     """
     from spinrig.host.connection import SignalGuard
-    from spinrig.host.emulator import Emulator, EmulatorError, default_eeprom_path
+    from spinrig.host.emulator import Emulator, EmulatorError, default_bootloader, default_eeprom_path
     from spinrig.host.protocol_emu import factory_configure, is_blank
     if eeprom is None:
         eeprom = default_eeprom_path(ppr)
@@ -153,7 +156,8 @@ def emulator(options, ppr, eeprom, speed, elf, factory):
         eeprom = None
     blank = is_blank(eeprom)
     try:
-        emu = Emulator(elf, eeprom=eeprom, ppr=ppr, speed=speed).start()
+        emu = Emulator(elf, eeprom=eeprom, ppr=ppr, speed=speed,
+                       bootloader=default_bootloader() if bootloader else None).start()
     except EmulatorError as exc:
         raise Unreachable(" ".join(str(exc).split())) from exc
     if blank and factory:
@@ -168,9 +172,10 @@ def emulator(options, ppr, eeprom, speed, elf, factory):
         with SignalGuard():
             if options.json:
                 emit_json({"pty": emu.port, "elf": str(emu.elf), "eeprom": str(eeprom) if eeprom else None,
-                           "ppr": ppr, "speed": speed})
+                           "ppr": ppr, "speed": speed, "bootloader": bootloader})
             else:
-                click.echo(f"emulated rig on {emu.port} (firmware {emu.elf}, {ppr} ppr, EEPROM {kept})")
+                booting = ", through optiboot: `rig flash --port` uploads to it" if bootloader else ""
+                click.echo(f"emulated rig on {emu.port} (firmware {emu.elf}, {ppr} ppr, EEPROM {kept}{booting})")
                 click.echo(f"  try: rig --port {emu.port} status      Ctrl-C stops it", err=True)
                 click.echo(f"  {HINT}", err=True)
             sys.stdout.flush()

@@ -203,8 +203,8 @@ def session_run(options, name, sim_options, keep_spinning, timeout, fps, ruler_m
         s = log.session(name)
         p = campaign.progress(log, s)
         if not p.open_slots(include_skipped):
-            screen.say(campaign.done_line(name, p) + ("" if include_skipped or not p.skipped else
-                                                        "; --include-skipped offers the skipped ones again"))
+            again = "" if include_skipped or not p.skipped else "; --include-skipped offers the skipped ones again"
+            screen.say(campaign.done_line(name, p) + again)
             summary = {"session": name, "finished": True, "planned": p.n_planned, "measured": p.n_done}
         else:
             screen.say(f"session {name}: {p.n_done} of {p.n_planned} measured, {len(p.open_slots(include_skipped))} "

@@ -29,6 +29,7 @@ import serial
 ROOT = Path(__file__).resolve().parents[1]
 ELF_RELATIVE = Path(".pio/build/uno/firmware.elf")
 BIN_RELATIVE = Path("build/emulator/rig-emulator")
+BOOTLOADER_RELATIVE = Path("build/emulator/optiboot_atmega328.hex")
 HANDLER_PACKAGE = "spinrig.host"
 
 # keyword -> harness option; a (a, b) pair sets the two motors separately
@@ -63,6 +64,11 @@ def default_elf() -> Path:
 
 def default_binary() -> Path:
     return Path(os.environ.get("RIG_EMULATOR_BIN") or repo_root() / BIN_RELATIVE)
+
+
+def default_bootloader() -> Path:
+    """The Uno's optiboot, built by `make emulator` (firmware/emulator/emulator.mk)."""
+    return repo_root() / BOOTLOADER_RELATIVE
 
 
 def default_eeprom_path(ppr: int = DEFAULT_PPR) -> Path:
@@ -110,13 +116,15 @@ class Emulator:
 
     def __init__(self, elf: str | os.PathLike | None = None, *, eeprom: str | os.PathLike | None = None,
                  ppr: int = DEFAULT_PPR, speed: float = 1.0, seed: int | None = None,
-                 binary: str | os.PathLike | None = None, trace: bool = False, **plant: Any):
+                 binary: str | os.PathLike | None = None, trace: bool = False,
+                 bootloader: str | os.PathLike | None = None, **plant: Any):
         unknown = sorted(set(plant) - set(PLANT_OPTIONS))
         if unknown:
             raise ValueError(f"unknown plant option {unknown[0]!r}; valid: {', '.join(PLANT_OPTIONS)}")
         self.elf = Path(elf) if elf is not None else default_elf()
         self.binary = Path(binary) if binary is not None else default_binary()
         self.eeprom = Path(eeprom) if eeprom is not None else None
+        self.bootloader = Path(bootloader) if bootloader is not None else None
         self.ppr = int(ppr)
         self.speed = float(speed)
         self.seed = seed
@@ -144,6 +152,8 @@ class Emulator:
             args += [PLANT_OPTIONS[key], _format_value(value)]
         if self._trace_at_start:
             args.append("--trace")
+        if self.bootloader is not None:
+            args += ["--bootloader", str(self.bootloader)]
         return args
 
     def start(self, timeout: float = 30.0) -> "Emulator":
@@ -153,6 +163,8 @@ class Emulator:
             raise EmulatorNotBuilt(f"emulator not built: run `make emulator` ({self.binary} is missing)")
         if not self.elf.is_file():
             raise EmulatorNotBuilt(f"firmware image not built: run `make firmware` ({self.elf} is missing)")
+        if self.bootloader is not None and not self.bootloader.is_file():
+            raise EmulatorNotBuilt(f"bootloader not built: run `make emulator` ({self.bootloader} is missing)")
         if self.eeprom is not None:
             self.eeprom.parent.mkdir(parents=True, exist_ok=True)
         self._proc = subprocess.Popen(self.command_line(), stdin=subprocess.PIPE, stdout=subprocess.PIPE,

@@ -58,7 +58,6 @@ def _spread(values: list[float]) -> tuple[float, float | None, float | None]:
     return mean, unc, std
 
 
-
 def measured_shots(log: ShotLog, session: Session) -> list[Shot]:
     shots = log.shots(session, statuses=("ok",))
     if not shots:

@@ -113,7 +113,7 @@ REQUESTS = (
         ('caps', 'bits:caps', 0, 3, '', 'Capabilities.'),
         ('motors', 'int', 0, 8, '', 'Motor count.'),
         ('boot_count', 'int', 0, 65535, '', 'Boots since the EEPROM was first written.'),
-        ('reset_cause', 'bits:reset_causes', 0, 15, '', 'Why the MCU last reset.'),
+        ('reset_cause', 'bits:reset_causes', 0, 15, '', "Why the MCU last reset; none = unknown (a bootloader cleared MCUSR and did not hand it over, as the Uno's stock optiboot 4.4)."),
         ('config_status', 'enum:config_status', 0, 3, '', 'Where the config in use came from (EEPROM, or defaults and why).'),
     )),
     ('PING', 0, 'Keepalive: renews the host lease (any valid frame does).', (), (
@@ -212,7 +212,7 @@ EVENTS = (
         ('caps', 'bits:caps', 0, 3, '', 'Capabilities.'),
         ('motors', 'int', 0, 8, '', 'Motor count.'),
         ('boot_count', 'int', 0, 65535, '', 'Boots since the EEPROM was first written.'),
-        ('reset_cause', 'bits:reset_causes', 0, 15, '', 'Why the MCU last reset.'),
+        ('reset_cause', 'bits:reset_causes', 0, 15, '', "Why the MCU last reset; none = unknown (a bootloader cleared MCUSR and did not hand it over, as the Uno's stock optiboot 4.4)."),
         ('config_status', 'enum:config_status', 0, 3, '', 'Where the config in use came from (EEPROM, or defaults and why).'),
     )),
     ('TEL', 0, 'Telemetry, every tel_ms (TEL_RATE); off when 0.', (

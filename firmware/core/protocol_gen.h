@@ -242,7 +242,7 @@
 #define PROTO_REC_HELLO_CAPS           6                     // Capabilities.
 #define PROTO_REC_HELLO_MOTORS         7                     // Motor count.
 #define PROTO_REC_HELLO_BOOT_COUNT     8                     // Boots since the EEPROM was first written.
-#define PROTO_REC_HELLO_RESET_CAUSE    9                     // Why the MCU last reset.
+#define PROTO_REC_HELLO_RESET_CAUSE    9                     // Why the MCU last reset; none = unknown (a bootloader cleared MCUSR and did not hand it over, as the Uno's stock optiboot 4.4).
 #define PROTO_REC_HELLO_CONFIG_STATUS  10                    // Where the config in use came from (EEPROM, or defaults and why).
 #define PROTO_REC_STATUS_NFIELDS       8                     // STATUS reply and TEL event.
 #define PROTO_REC_STATUS_STATE         0                     // Current state.

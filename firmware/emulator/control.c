@@ -157,6 +157,7 @@ static cmd_result_t cmd_reset(rig_t *rig, int argc, char **argv, json_t *j, char
 		return fail(err, errlen, "usage: reset [flush]");
 	rig->reset_request = 1;
 	rig->reset_flush = argc == 2;
+	rig->reset_quiet = 0;
 	rig->main_pending = 1;
 	return CMD_DEFER;
 }

@@ -23,6 +23,7 @@ typedef struct {
 	double ball_k;
 	uint64_t seed;
 	int trace;
+	const char *bootloader;   /* Intel HEX for the boot section; NULL: none (reset starts at 0) */
 } rig_options_t;
 
 typedef struct {
@@ -82,6 +83,7 @@ typedef struct {
 	size_t backlog_head, backlog_len;
 	/* counters */
 	uint64_t rx_bytes, rx_noise, rx_dropped, tx_bytes, tx_dropped, pty_opens;
+	uint64_t autoresets;     /* --bootloader: GET_SYNC taken as avrdude's DTR pulse */
 	uart_burst_t rx_burst, tx_burst;
 } uart_bridge_t;
 
@@ -112,6 +114,7 @@ typedef struct rig_t {
 	uint8_t mcusr_shadow, last_reset_mcusr;
 	reset_cause_t last_reset_cause;
 	int in_external_reset, reset_seen, reset_request, reset_flush;
+	int reset_quiet;         /* the pending reset is the bridge's avrdude auto-reset: no control reply */
 	/* main loop requests from callbacks */
 	volatile int main_pending;
 	int quit;

@@ -5,6 +5,7 @@
 /* ---- the chip: an Arduino Uno (its ELF carries no .mmcu section) ---- */
 #define RIG_MCU            "atmega328p"
 #define RIG_F_CPU          16000000u
+#define RIG_BOOT_SECTION_MIN 0x7000u  /* the largest boot section (BOOTSZ = 00: 2048 words) */
 #define RIG_EEPROM_SIZE    1024u
 
 /* ---- motor + L298N plant (see motor_plant.h for the maths) ----

@@ -13,6 +13,7 @@
 
 #include <sim_avr.h>
 #include <sim_elf.h>
+#include <sim_hex.h>
 #include <sim_regbit.h>
 
 #include "rig.h"
@@ -88,6 +89,7 @@ static void usage(FILE *f)
 		"usage: rig-emulator --elf PATH [--eeprom FILE] [--ppr N] [--speed X]\n"
 		"                    [--no-load-hz A[,B]] [--tau S[,S]] [--deadband F[,F]]\n"
 		"                    [--coast-tau S[,S]] [--brake-tau S[,S]] [--ball K] [--seed N] [--trace]\n"
+		"                    [--bootloader HEX]\n"
 		"Runs the firmware in simavr (ATmega328P, 16 MHz) with two motor plants, encoders,\n"
 		"a GPIO probe and UART0 on a pty. First stdout line: {\"pty\": ...}; then line commands\n"
 		"on stdin with one JSON reply each (send `help`). See firmware/emulator/README.md.\n");
@@ -138,7 +140,7 @@ static void parse_pair(const char *opt, const char *s, double lo, double hi, int
 static void parse_options(int argc, char **argv, rig_options_t *o)
 {
 	enum { O_ELF = 1000, O_EEPROM, O_PPR, O_SPEED, O_NOLOAD, O_TAU, O_DEADBAND, O_COAST,
-		O_BRAKE, O_BALL, O_SEED, O_TRACE, O_HELP };
+		O_BRAKE, O_BALL, O_SEED, O_TRACE, O_BOOTLOADER, O_HELP };
 	static const struct option longopts[] = {
 		{"elf", required_argument, NULL, O_ELF},
 		{"eeprom", required_argument, NULL, O_EEPROM},
@@ -152,6 +154,7 @@ static void parse_options(int argc, char **argv, rig_options_t *o)
 		{"ball", required_argument, NULL, O_BALL},
 		{"seed", required_argument, NULL, O_SEED},
 		{"trace", no_argument, NULL, O_TRACE},
+		{"bootloader", required_argument, NULL, O_BOOTLOADER},
 		{"help", no_argument, NULL, O_HELP},
 		{NULL, 0, NULL, 0},
 	};
@@ -187,6 +190,7 @@ static void parse_options(int argc, char **argv, rig_options_t *o)
 		case O_BALL: o->ball_k = parse_number("--ball", optarg, 0, 1000, 0); break;
 		case O_SEED: o->seed = (uint64_t)parse_number("--seed", optarg, 0, 9007199254740992.0, 0); break;
 		case O_TRACE: o->trace = 1; break;
+		case O_BOOTLOADER: o->bootloader = optarg; break;
 		case O_HELP: usage(stdout); exit(0);
 		case ':': bad_argument("%s needs a value (see --help)", argv[optind - 1]);
 		default: bad_argument("unknown option '%s' (see --help)", argv[optind - 1]);
@@ -198,6 +202,8 @@ static void parse_options(int argc, char **argv, rig_options_t *o)
 		bad_argument("--elf PATH is required (the firmware image: make firmware builds .pio/build/uno/firmware.elf)");
 	if (access(o->elf, R_OK) != 0)
 		bad_argument("--elf %s: %s", o->elf, strerror(errno));
+	if (o->bootloader && access(o->bootloader, R_OK) != 0)
+		bad_argument("--bootloader %s: %s", o->bootloader, strerror(errno));
 }
 
 /* ---- simavr glue ---- */
@@ -292,7 +298,9 @@ static void handle_main_requests(rig_t *rig)
 		rig->in_external_reset = 0;
 		after_reset(rig, RESET_EXTERNAL, rig->reset_flush);
 		rig->reset_request = 0;
-		control_reset_done(rig);
+		if (!rig->reset_quiet)
+			control_reset_done(rig);
+		rig->reset_quiet = 0;
 	}
 }
 
@@ -343,6 +351,29 @@ static void pace(rig_t *rig)
 	}
 }
 
+/* An Uno's bootloader (e.g. the stock optiboot_atmega328.hex at 0x7E00) in the boot section,
+ * with the BOOTRST fuse programmed: every reset starts it, as on a real board. */
+static void load_bootloader(rig_t *rig, avr_t *avr)
+{
+	ihex_chunk_p chunks = NULL;
+	int n = read_ihex_chunks(rig->opt.bootloader, &chunks);
+	if (n <= 0)
+		bad_argument("--bootloader %s: not a readable Intel HEX file", rig->opt.bootloader);
+	uint32_t base = chunks[0].baseaddr;
+	for (int i = 0; i < n; i++) {
+		if (chunks[i].baseaddr < RIG_BOOT_SECTION_MIN || chunks[i].baseaddr + chunks[i].size > avr->flashend + 1)
+			bad_argument("--bootloader %s: data at 0x%04X, outside the boot section (0x%04X..0x%04X)",
+					rig->opt.bootloader, chunks[i].baseaddr, RIG_BOOT_SECTION_MIN, avr->flashend);
+		if (chunks[i].baseaddr < base)
+			base = chunks[i].baseaddr;
+		memcpy(avr->flash + chunks[i].baseaddr, chunks[i].data, chunks[i].size);
+	}
+	free_ihex_chunks(chunks);
+	avr->reset_pc = base;
+	avr->pc = base;
+	avr->codeend = avr->flashend;
+}
+
 static avr_t *make_avr(rig_t *rig)
 {
 	elf_firmware_t *fw = calloc(1, sizeof *fw + 4096);  /* slack against header/library skew */
@@ -358,6 +389,8 @@ static avr_t *make_avr(rig_t *rig)
 	}
 	avr->log = LOG_ERROR;
 	avr_load_firmware(avr, fw);
+	if (rig->opt.bootloader)
+		load_bootloader(rig, avr);
 	avr->frequency = RIG_F_CPU;
 	avr->sleep = no_sleep;
 	normal_run = avr->run;

@@ -15,6 +15,13 @@
  * (one byte time after the write). What the pty cannot take waits in a backlog; what does not
  * fit there, or arrives while the port is unplugged, is counted in tx_dropped.
  *
+ * Auto-reset for avrdude (only with --bootloader): a pty has no DTR line, so the pulse avrdude
+ * gives it before it talks to the bootloader cannot reach the harness. Instead, STK500's
+ * GET_SYNC ("0 ", 0x30 0x20) arriving at the start of a line while the application runs is
+ * taken as that pulse: those two bytes are dropped (they would have reached the chip while it
+ * was in reset) and the AVR gets an external reset; the bootloader answers avrdude's next try.
+ * Protocol frames start with '$', so they never look like GET_SYNC.
+ *
  * Byte time: simavr 1.6 counts a parity bit in every frame (11 bits for 8N1); the harness
  * recomputes it from UBRR0, U2X0, UCSZ0, UPM0 and USBS0 after the firmware sets the baud rate:
  * 8N1 at UBRR0 = 16 with U2X0 is 17 * 8 * 10 = 1360 cycles = 85 us. */
@@ -313,6 +320,36 @@ static void on_uart_xon(struct avr_irq_t *irq, uint32_t value, void *param)
 	}
 }
 
+static int app_running(const rig_t *rig)
+{
+	return rig->avr->pc < rig->avr->reset_pc;
+}
+
+/* The byte `back` places before the end of the host queue (0 = the newest). */
+static uint8_t queued(const uart_bridge_t *u, size_t back)
+{
+	return u->rxq[(u->rx_head + u->rx_len - 1 - back) % RIG_RX_QUEUE];
+}
+
+/* GET_SYNC at a line start (after '\n' or an idle line): the DTR pulse avrdude would have sent. */
+static void stk500_autoreset(rig_t *rig, size_t fresh)
+{
+	uart_bridge_t *u = &rig->uart;
+	if (!rig->opt.bootloader || rig->reset_request || !app_running(rig) || u->rx_len < 2 || fresh < 1)
+		return;
+	if (queued(u, 1) != 0x30 || queued(u, 0) != 0x20)
+		return;
+	if (u->rx_len > 2 && queued(u, 2) != '\n')
+		return;
+	u->rx_len -= 2;
+	u->rx_dropped += 2;
+	u->autoresets++;
+	rig->reset_request = 1;
+	rig->reset_flush = 0;
+	rig->reset_quiet = 1;       /* nobody on the control channel asked: no reply */
+	rig->main_pending = 1;
+}
+
 void uart_bridge_poll(rig_t *rig)
 {
 	uart_bridge_t *u = &rig->uart;
@@ -328,6 +365,7 @@ void uart_bridge_poll(rig_t *rig)
 			break;
 		u->rx_len += (size_t)n;
 		got = 1;
+		stk500_autoreset(rig, (size_t)n);
 	}
 	if (got)
 		feeder_kick(rig);
@@ -444,6 +482,7 @@ void uart_bridge_status(rig_t *rig, json_t *j)
 	j_int(j, "rx", (long long)u->rx_bytes);
 	j_int(j, "rx_noise", (long long)u->rx_noise);
 	j_int(j, "rx_dropped", (long long)u->rx_dropped);
+	j_int(j, "autoresets", (long long)u->autoresets);
 	j_int(j, "rx_pending", (long long)u->rx_len);
 	j_int(j, "noise_pending", (long long)u->noise_pending);
 	j_int(j, "tx", (long long)u->tx_bytes);

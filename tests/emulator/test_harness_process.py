@@ -43,6 +43,20 @@ def test_not_an_elf_is_refused(harness, tmp_path):
     assert "not a readable AVR ELF image" in result.stderr.decode()
 
 
+def test_a_bootloader_must_be_intel_hex_inside_the_boot_section(harness, probe_elf, tmp_path):
+    missing = run_harness(harness, "--elf", probe_elf, "--bootloader", tmp_path / "none.hex")
+    assert missing.returncode == 2 and "--bootloader" in missing.stderr.decode()
+    garbage = tmp_path / "garbage.hex"
+    garbage.write_text("not a hex file\n")
+    result = run_harness(harness, "--elf", probe_elf, "--bootloader", garbage)
+    assert result.returncode == 2 and "not a readable Intel HEX file" in result.stderr.decode()
+    low = tmp_path / "low.hex"            # one byte at 0x0100: the application's space
+    low.write_text(":01010000FFFF\n:00000001FF\n")
+    result = run_harness(harness, "--elf", probe_elf, "--bootloader", low)
+    assert result.returncode == 2
+    assert "data at 0x0100, outside the boot section" in result.stderr.decode().splitlines()[-1]
+
+
 def test_oversized_eeprom_file_is_refused(harness, probe_elf, tmp_path):
     image = tmp_path / "ee.bin"
     image.write_bytes(b"\0" * 1025)

@@ -20,8 +20,6 @@ import tempfile
 import time
 from pathlib import Path
 
-import serial
-
 sys.path.insert(0, str(Path(__file__).parent))
 
 from emulated_rig import EmulatedRig  # noqa: E402

@@ -25,7 +25,7 @@ from urllib.parse import parse_qsl, urlsplit
 from serial.serialposix import Serial as PosixSerial
 from serial.serialutil import SerialException
 
-from spinrig.host.emulator import DEFAULT_PPR, Emulator, EmulatorError, default_eeprom_path
+from spinrig.host.emulator import DEFAULT_PPR, Emulator, EmulatorError, default_bootloader, default_eeprom_path
 
 FACTORY_HELLO_TIMEOUT_S = 10.0
 
@@ -70,6 +70,7 @@ OPTIONS = {
     "brake_tau": (_pair, "brake time constant A[,B]"),
     "ball": (_within(float, 0, 1000), "ball coupling rate 0..1000 1/s"),
     "factory": (_flag, "1 = configure a new EEPROM for the emulated encoders, 0 = leave it blank"),
+    "bootloader": (_flag, "1 = boot through the Uno's optiboot (about 1.4 s after each open, as a board)"),
 }
 
 
@@ -95,6 +96,8 @@ def parse_url(url: str) -> dict:
             kwargs["ppr"] = DEFAULT_PPR if value else 0
         elif key == "eeprom":
             kwargs["eeprom"] = None if text.lower() == "none" else text
+        elif key == "bootloader":
+            kwargs["bootloader"] = default_bootloader() if value else None
         else:
             kwargs[key] = value
     kwargs.setdefault("eeprom", default_eeprom_path(kwargs.get("ppr", DEFAULT_PPR)))

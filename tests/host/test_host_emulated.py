@@ -260,6 +260,18 @@ def test_make_demo_runs_spin_minus_10_with_keys_from_a_pipe(cache_dir):
     assert shown == sorted(shown), "in the order it happened (stderr merged in order)"
 
 
+def test_emu_through_the_bootloader_behaves_like_a_board_on_usb(rig, cache_dir):
+    """Opening the port resets the Uno into optiboot, which holds it ~1.4 s (less once the
+    host's first requests arrive): rig waits that out, and the reset cause is hidden."""
+    url = "emu://?bootloader=1"
+    result = rig("--json", "--port", url, "spin", "8", "--until-ready")
+    assert result.exit_code == 0, result.output
+    doc = json.loads(result.stdout)
+    assert doc["ready"] is True and all(abs(hz - 8) < 0.16 for hz in doc["measured_hz"])
+    status = rig("--port", url, "status")
+    assert status.exit_code == 0 and "last reset: unknown (the bootloader hides it)" in status.stdout
+
+
 def test_emu_without_encoders_is_an_open_loop_rig_out_of_the_box(rig, cache_dir):
     url = "emu://?encoders=0"
     spun = rig("--port", url, "spin", "5", "--until-ready", "--json")

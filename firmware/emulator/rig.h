@@ -83,6 +83,7 @@ typedef struct {
 	size_t backlog_head, backlog_len;
 	/* counters */
 	uint64_t rx_bytes, rx_noise, rx_dropped, tx_bytes, tx_dropped, pty_opens;
+	uint64_t rx_late;        /* bytes the firmware read later than the wire delivered them */
 	uint64_t autoresets;     /* --bootloader: GET_SYNC taken as avrdude's DTR pulse */
 	uart_burst_t rx_burst, tx_burst;
 } uart_bridge_t;

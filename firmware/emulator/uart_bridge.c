@@ -7,6 +7,8 @@
  * Host -> AVR: bytes read from the master wait in a queue and go on the "wire" one byte time
  * apart (timing: see feeder()); a byte is handed to UART_IRQ_INPUT only once the firmware has
  * read the previous one (the XON notification wakes the feeder), so none is ever overrun.
+ * A byte that is complete on the wire before the firmware has read the one before it counts in
+ * rx_late: the chip would hold it in its second receive buffer; a third would overrun (DOR).
  * With the receiver disabled (RXEN0 = 0, e.g. right after a reset) a byte is lost on the
  * wire, as on hardware, and counted in rx_dropped. Injected line noise shares the wire with
  * the host's bytes, interleaved byte by byte.
@@ -279,6 +281,8 @@ static avr_cycle_count_t feeder(avr_t *avr, avr_cycle_count_t when, void *param)
 	int noise = 0;
 	next_wire_byte(rig, &byte, &noise);
 	avr_cycle_count_t readable = u->next_slot + c > when ? u->next_slot + c : when + 1;
+	if (u->next_slot + c < when)
+		u->rx_late++;  /* complete on the wire before the firmware read the one before it */
 	if (!rx_enabled(rig)) {
 		u->rx_dropped++;
 	} else {
@@ -483,6 +487,7 @@ void uart_bridge_status(rig_t *rig, json_t *j)
 	j_int(j, "rx_noise", (long long)u->rx_noise);
 	j_int(j, "rx_dropped", (long long)u->rx_dropped);
 	j_int(j, "autoresets", (long long)u->autoresets);
+	j_int(j, "rx_late", (long long)u->rx_late);
 	j_int(j, "rx_pending", (long long)u->rx_len);
 	j_int(j, "noise_pending", (long long)u->noise_pending);
 	j_int(j, "tx", (long long)u->tx_bytes);

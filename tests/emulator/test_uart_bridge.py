@@ -22,6 +22,17 @@ def test_many_echo_lines_arrive_complete_and_in_order(probe, rig):
     assert uart["rx"] == received
 
 
+def test_a_firmware_that_stops_reading_makes_bytes_late_and_loses_none(probe, rig):
+    assert rig.status()["uart"]["rx_late"] == 0, "the echo loop reads each byte within its frame time"
+    # a 5 ms pulse with interrupts off, then an echo sent right behind it: its bytes reach a
+    # receiver nobody reads for ~60 frame times; the wire waits instead of overrunning
+    probe.port.write(f"p B5 {5000:x}\nx behind the pulse\n".encode())
+    assert probe.readline() == "ok"
+    assert probe.readline() == "behind the pulse"
+    uart = rig.status()["uart"]
+    assert uart["rx_late"] >= 1 and uart["rx_dropped"] == 0
+
+
 def test_output_waits_in_the_pty_while_the_client_does_not_read(probe, rig):
     for i in range(60):
         probe.port.write(f"x unread {i:02d} {'#' * 40}\n".encode())

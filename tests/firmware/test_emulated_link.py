@@ -75,6 +75,28 @@ def test_line_noise_never_breaks_the_next_exchange(rig):
     assert after["frames_ok"] > before["frames_ok"]
 
 
+def test_the_firmware_reads_a_saturated_line_in_time_while_it_saves_spins_and_reports(rig):
+    """Every byte read before the next one is complete on the wire (rx_late 0): on the chip's
+    two-byte receive buffer nothing could overrun, even with an EEPROM save, a spin-up and
+    telemetry at its fastest rate running."""
+    late = rig.emu.status()["uart"]["rx_late"]
+    rig.client.tel_rate(0.02)
+    rig.emu.inject("noise", count=2000, exclude=[P.ESTOP_BYTE])
+    rig.client.config_set("kp", 95)
+    assert rig.client.config_save() > 0
+    rig.emu.wait_sim(0.2)
+    rig.client.spin(10.0)
+    rig.emu.inject("noise", count=2000, exclude=[P.ESTOP_BYTE])
+    rig.emu.wait_sim(0.4)
+    uart = rig.emu.status()["uart"]
+    assert uart["noise_pending"] == 0 and uart["rx_late"] == late
+    assert rig.client.counters()["rx_dropped"] == 0
+    rig.client.stop()
+    rig.emu.wait_sim(0.5)   # STOP ramps the duty down through the slew limit
+    rig.client.config_reset()
+    rig.client.config_save()
+
+
 def test_reset_cause_and_boot_counter(rig, tmp_path):
     first = rig.client.hello().boot_count
     hello = reboot(rig)

@@ -336,10 +336,10 @@ static uint8_t queued(const uart_bridge_t *u, size_t back)
 }
 
 /* GET_SYNC at a line start (after '\n' or an idle line): the DTR pulse avrdude would have sent. */
-static void stk500_autoreset(rig_t *rig, size_t fresh)
+static void stk500_autoreset(rig_t *rig)
 {
 	uart_bridge_t *u = &rig->uart;
-	if (!rig->opt.bootloader || rig->reset_request || !app_running(rig) || u->rx_len < 2 || fresh < 1)
+	if (!rig->opt.bootloader || rig->reset_request || !app_running(rig) || u->rx_len < 2)
 		return;
 	if (queued(u, 1) != 0x30 || queued(u, 0) != 0x20)
 		return;
@@ -369,7 +369,7 @@ void uart_bridge_poll(rig_t *rig)
 			break;
 		u->rx_len += (size_t)n;
 		got = 1;
-		stk500_autoreset(rig, (size_t)n);
+		stk500_autoreset(rig);
 	}
 	if (got)
 		feeder_kick(rig);

@@ -60,8 +60,11 @@ class OperatorConsole:
     as a campaign, shows those).
     """
 
-    def __init__(self, rig, keys, target_hz, screen, respin, legend=KEY_LEGEND):
+    def __init__(self, rig, keys, target_hz, screen, respin, legend=KEY_LEGEND, wait_pulse=True):
+        """wait_pulse=False: fire() returns as soon as the SHOT event is in, while a fitted valve
+        may still be open; the caller then waits for the pulse itself (before any STOP)."""
         self.rig = rig
+        self.wait_pulse = wait_pulse
         self.keys = keys
         self.target_hz = target_hz
         self.screen = screen
@@ -139,7 +142,8 @@ class OperatorConsole:
             self.screen.say("not fired")
             return
         try:
-            shot = fire_shot(self.rig, self.target_hz, wait_for_manual_valve=self._manual_valve)
+            shot = fire_shot(self.rig, self.target_hz, wait_for_manual_valve=self._manual_valve,
+                             wait_pulse=self.wait_pulse)
         except NakError as exc:
             if exc.name in ("FAULT_LATCHED", "ESTOP_LATCHED"):
                 raise

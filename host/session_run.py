@@ -272,8 +272,10 @@ class CampaignRun:
     def _fire(self, slot: Slot):
         """Fire through `rig spin`'s own console (confirmation, manual valve, NAKs, live status)."""
         from .console import OperatorConsole
+        # the firing is logged the moment the SHOT event is in, while the valve may still be open:
+        # a kill -9 during the pulse keeps the ball that flew
         console = OperatorConsole(self.rig, self.operator, slot.setting_hz, self.screen, respin=lambda: None,
-                                  legend=KEY_LEGEND)
+                                  legend=KEY_LEGEND, wait_pulse=False)
         while True:
             self._ask_key(f"READY at {slot.setting_hz:+g} Hz: f or Enter = fire · s = skip · q = quit (stops)",
                           accept=(ENTER, "f"), watch=console.refresh)

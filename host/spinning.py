@@ -141,8 +141,9 @@ class Shot:
                 "opened_hz": list(self.opened_hz) if self.opened_hz else None}
 
 
-def fire_shot(rig, target_hz, wait_for_manual_valve=None, shot_timeout_s=3.0):
-    """ARM then FIRE; returns the Shot once the device reports it.
+def fire_shot(rig, target_hz, wait_for_manual_valve=None, shot_timeout_s=3.0, wait_pulse=True):
+    """ARM then FIRE; returns the Shot once the device reports it (and, with wait_pulse, once a
+    fitted valve's pulse is over: a STOP before that would cut it short).
 
     With no valve fitted the FIRE reply has valve_ms = 0: `wait_for_manual_valve()` is then
     called (it tells the operator to open the valve and returns True when they say they did);
@@ -164,9 +165,8 @@ def fire_shot(rig, target_hz, wait_for_manual_valve=None, shot_timeout_s=3.0):
     event = events.wait_for("SHOT", timeout=shot_timeout_s, where=lambda m: m["shot"] == shot.shot)
     if event is not None:
         shot.measured_hz = (event["meas_a_mhz"] / MHZ, event["meas_b_mhz"] / MHZ)
-    if shot.valve_ms:
-        # a fitted valve's pulse is over when the device leaves FIRE; a STOP before that would
-        # cut it short
+    if shot.valve_ms and wait_pulse:
+        # a fitted valve's pulse is over when the device leaves FIRE
         from spinrig.protocol import STATES
         events.wait_for("STATE", timeout=shot_timeout_s + shot.valve_ms / 1000.0,
                         where=lambda m: m["prev"] == STATES.value("FIRE"))

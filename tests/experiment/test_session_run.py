@@ -261,3 +261,34 @@ def test_a_calibrated_profile_predicts_for_rig_spin(xdg, firmware_elf, tmp_path)
     assert spun["ready"] is True
     assert spun["predicted_distance_m"] == pytest.approx(sim.predict(measured, profile="court-fit").distance_m, abs=0.01)
     assert abs(spun["predicted_distance_m"] - sim.predict(measured).distance_m) > 0.1, "the profile was not used"
+
+
+def test_with_a_fitted_valve_the_firing_is_logged_while_the_valve_is_still_open(xdg, firmware_elf, tmp_path):
+    """A kill -9 during the valve pulse must not lose the ball that flew; the pulse itself is
+    never cut short by the STOP that follows the shot."""
+    from spinrig.host.emulator import Emulator
+    pulse_ms = 2000
+    with Emulator(firmware_elf, eeprom=tmp_path / "eeprom.bin", ppr=20, speed=1.0) as emu:
+        for key, value in (("valve_pin", 8), ("valve_ms", pulse_ms)):
+            assert rig("--port", emu.port, "config", "set", key, value).exit_code == 0
+        rig_json("--json", "session", "new", "valve", "--spins", "8", "--trials", "2")
+        op = PtyOperator("--port", emu.port, "session", "run", "valve")
+        try:
+            op.expect(r"Enter = spin up")
+            op.send("\r")
+            op.expect(r"f or Enter = fire")
+            op.send("f")
+            op.expect(r"press y to fire")
+            op.send("y")
+            op.expect(r"logged as shot record (\d+)")
+            assert emu.status()["gpio"]["8"]["level"] == 1, "logged before the pulse ended"
+            op.expect(r"motors stopped while you measure")
+            valve = emu.status()["gpio"]["8"]
+            assert valve["pulses"] == 1 and valve["last_high_s"] == pytest.approx(pulse_ms / 1000, abs=0.01)
+            op.expect(r"distance to the 2nd bounce .*: $")
+            op.kill9()
+        finally:
+            op.close()
+    with ShotLog() as log:
+        (pending,) = log.shots(log.session("valve"), statuses=("pending",))
+    assert pending.valve_ms == pulse_ms and pending.motor_a_hz == pytest.approx(8, abs=0.2)

@@ -132,12 +132,15 @@ def test_bytes_sent_while_the_receiver_is_off_are_lost_and_counted(probe, rig):
 
 def test_pacing_keeps_simulated_time_at_or_behind_the_wall_clock(make_rig):
     rig = make_rig(speed=1.0)
-    start_t = rig.status()["t"]
     wall = time.monotonic()
-    reached = rig.wait_sim(1.0)["t"]
+    start_t = rig.status()["t"]
+    # `until` names the end in simulated time: the host's round trip does not count in it
+    reached = rig.wait_until(start_t + 1.0)["t"]
     elapsed = time.monotonic() - wall
     status = rig.status()
     print(f"paced: {reached - start_t:.3f} sim s in {elapsed:.3f} wall s, rtf {status['rtf']:.3f}")
-    assert 1.0 <= reached - start_t <= 1.001  # the wait starts at the next poll (250 us)
-    assert elapsed >= 0.95  # never runs ahead of real time (slower is allowed: shared machine)
+    assert 1.0 <= reached - start_t <= 1.001  # it ends at the first poll (250 us) past the mark
+    # never runs ahead of real time (slower is allowed: shared machine); a lag under 50 ms is
+    # made up, so the window may close that much early
+    assert elapsed >= 0.95
     assert status["speed"] == 1.0

@@ -1,5 +1,6 @@
 """`rig flash` (build + upload with PlatformIO, then check HELLO) and `rig emulator` (the emulated rig)."""
 import os
+import re
 import shutil
 import subprocess
 import sys
@@ -62,6 +63,27 @@ def upload_port(given):
     return port
 
 
+# avrdude's lines that say why an upload failed; its complaints about the modem lines of a pty
+# (which has none) are noise
+AVRDUDE_PROBLEM = re.compile(r"avrdude.*(error|not in sync|not responding|can't|cannot|failed|mismatch)",
+                             re.IGNORECASE)
+AVRDUDE_NOISE = re.compile(r'ioctl\("TIOCM')
+NO_BOOTLOADER = re.compile(r"not in sync|not responding", re.IGNORECASE)
+
+
+def upload_problem(output):
+    """The line of PlatformIO's output that says why the upload failed, and what to do."""
+    lines = [line.strip() for line in output.splitlines() if line.strip()]
+    problems = [line for line in lines if AVRDUDE_PROBLEM.search(line) and not AVRDUDE_NOISE.search(line)]
+    if not problems:            # not avrdude's: the build, or PlatformIO itself
+        return " | ".join(lines[-FAILURE_TAIL_LINES:]), "check the build (`make firmware`), the port and the cable"
+    unsynced = [line for line in problems if NO_BOOTLOADER.search(line)]
+    if unsynced:        # avrdude then also says it could not open the programmer: the cause is this
+        return unsynced[-1], ("no bootloader answered after the reset: flash an Uno that has its bootloader, "
+                              "or start the emulated rig with `rig emulator --bootloader`")
+    return problems[-1], "check the port and cable"
+
+
 def run_pio(project, args, quiet):
     """Run PlatformIO; its output goes to stderr (or nowhere with --json); one line on failure."""
     process = subprocess.run([pio_command(), "run", "-d", str(project), "-e", UPLOAD_ENV, *args],
@@ -70,10 +92,9 @@ def run_pio(project, args, quiet):
     if not quiet:
         sys.stderr.write(process.stdout)
     if process.returncode != 0:
-        lines = [line.strip() for line in process.stdout.splitlines() if line.strip()]
-        hint = " | ".join(lines[-FAILURE_TAIL_LINES:]) or f"exit {process.returncode}"
-        raise Unreachable(f"`pio run {' '.join(args)}` failed ({hint}): check the port and cable; "
-                          "-v shows PlatformIO's output")
+        problem, fix = upload_problem(process.stdout)
+        raise Unreachable(f"`pio run {' '.join(args)}` failed ({problem or f'exit {process.returncode}'}): "
+                          f"{fix}; -v shows PlatformIO's output")
 
 
 @click.command()

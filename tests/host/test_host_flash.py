@@ -7,6 +7,8 @@ import pytest
 import serial
 
 from spinrig import protocol as P
+from spinrig.host import errors
+from spinrig.host.cli_flash import upload_problem
 from spinrig.host.emulator import Emulator, default_bootloader
 
 pytestmark = pytest.mark.emulator
@@ -49,3 +51,27 @@ def test_rig_flash_uploads_through_the_bootloader_and_the_new_image_answers(rig,
     after = rig("--port", emu.port, "status")
     assert after.exit_code == 0 and "firmware 1.0.0" in after.stdout
     assert "last reset: unknown (the bootloader hides it)" in after.stdout, "optiboot 4.4 cleared MCUSR"
+
+
+def test_without_a_bootloader_the_upload_fails_in_one_line_that_says_so(rig, emulated_rig):
+    emu = emulated_rig()                  # the firmware answers '$' frames where optiboot would sync
+    result = rig("flash", "--port", emu.port)
+    assert result.exit_code == errors.UNREACHABLE
+    (line,) = result.stderr.strip().splitlines()[-1:]
+    assert "not in sync" in line and "`rig emulator --bootloader`" in line and "TIOCM" not in line
+    assert rig("--port", emu.port, "status").exit_code == 0, "the firmware still runs"
+
+
+@pytest.mark.parametrize("output, problem, fix", [
+    ("avrdude OS error: ioctl(\"TIOCMGET\"): Inappropriate ioctl for device\n"
+     "avrdude warning: attempt 10 of 10: not in sync: resp=0x00\n"
+     "avrdude error: unable to open programmer arduino on port /dev/ttyACM0\n*** [upload] Error 1\n",
+     "not in sync: resp=0x00", "no bootloader answered"),
+    ("avrdude error: cannot open port /dev/ttyACM0: Permission denied\n*** [upload] Error 1\n",
+     "Permission denied", "check the port and cable"),
+    ("src/main.cpp:3:1: error: expected ';'\n*** [.pio/build/uno/src/main.o] Error 1\n[FAILED] Took 1.2 s\n",
+     "expected ';'", "check the build (`make firmware`)"),
+])
+def test_the_upload_failure_line_names_avrdudes_reason(output, problem, fix):
+    said, advice = upload_problem(output)
+    assert problem in said and fix in advice and "TIOCM" not in said

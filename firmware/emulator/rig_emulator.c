@@ -351,8 +351,8 @@ static void pace(rig_t *rig)
 	}
 }
 
-/* An Uno's bootloader (e.g. the stock optiboot_atmega328.hex at 0x7E00) in the boot section,
- * with the BOOTRST fuse programmed: every reset starts it, as on a real board. */
+/* An Uno's bootloader (e.g. optiboot: build/emulator/optiboot_atmega328.hex, at 0x7C00) in the
+ * boot section, with the BOOTRST fuse programmed: every reset starts it, as on a real board. */
 static void load_bootloader(rig_t *rig, avr_t *avr)
 {
 	ihex_chunk_p chunks = NULL;

@@ -15,7 +15,7 @@ export PLATFORMIO_CORE_DIR := $(CURDIR)/.pio-core
 export PLATFORMIO_DISABLE_UPGRADE_CHECK := true
 export PLATFORMIO_SETTING_ENABLE_TELEMETRY := No
 
-.PHONY: help setup firmware flash test demo clean
+.PHONY: help setup firmware flash test demo clean lint format
 
 # Each area adds its own targets (protocol, fuzz, emulator, bench-*) in a fragment beside its
 # code, and appends to TEST_DEPS what `make test` must build first.
@@ -29,6 +29,8 @@ help:
 	@echo "make firmware        build the Uno image and print its flash/RAM use"
 	@echo "make flash           upload to a real Uno (PORT=/dev/ttyACM0, else the one Uno found)"
 	@echo "make emulator        build the emulated rig (simavr harness)"
+	@echo "make lint            ruff (lint + format check) and clang-format check"
+	@echo "make format          apply ruff format and clang-format"
 	@echo "make protocol        regenerate header, tables, PROTOCOL.md from protocol/spec.toml"
 	@echo "make protocol-check  fail if the generated protocol files are stale"
 	@echo "make fuzz            1e6-input sanitizer fuzz of the firmware's frame parser"
@@ -43,15 +45,28 @@ firmware: setup
 	@firmware/toolchain/size_report.sh $(ELF)
 
 flash: setup
-	@port="$(PORT)"; [ -n "$$port" ] || port=$$($(PY) -m spinrig.host.ports --uno-port) || \
+	@port="$(PORT)"; [ -n "$$port" ] || port=$$($(PY) -m spinrig.host.device.ports --uno-port) || \
 	  { echo "flash: no Uno found: plug it in or give PORT=/dev/ttyACM0" >&2; exit 2; }; \
 	$(PIO) run -e uno -t upload --upload-port "$$port"
 
-test: firmware $(TEST_DEPS)
+test: lint firmware $(TEST_DEPS)
 	@$(PY) -m pytest -q
 
 demo: firmware emulator
-	@$(PY) -m spinrig.host.demo
+	@$(PY) -m spinrig.host.cli.demo
 
 clean:
 	rm -rf .pio build
+
+# C and C++ under clang-format: everything tracked except the generated protocol header.
+CLANG_SOURCES = $(filter-out firmware/core/protocol_gen.h,$(shell git ls-files '*.c' '*.cpp' '*.h'))
+
+lint: setup
+	@$(VENV)/bin/ruff check -q .
+	@$(VENV)/bin/ruff format -q --check .
+	@clang-format --dry-run -Werror $(CLANG_SOURCES)
+
+format: setup
+	@$(VENV)/bin/ruff check -q --fix .
+	@$(VENV)/bin/ruff format -q .
+	@clang-format -i $(CLANG_SOURCES)

@@ -1,4 +1,5 @@
 """The spec's tables as Python objects: messages, fields, errors, enums, bits and config keys."""
+
 from __future__ import annotations
 
 from dataclasses import dataclass
@@ -25,20 +26,27 @@ class Field(FieldSpec):
             raise ProtocolError(f"{where}: {self.name} must be an integer, got {value!r}")
         if self.kind == "config_value" and key is not None:
             if not key.min <= value <= key.max:
-                raise ProtocolError(f"{where}: {self.name}={value} is outside {key.name}'s range "
-                                    f"{key.describe_range()}")
+                raise ProtocolError(
+                    f"{where}: {self.name}={value} is outside {key.name}'s range {key.describe_range()}"
+                )
             return value
         table = self.table
         if self.kind == "enum:config":
             if value not in CONFIG_BY_ID:
-                raise ProtocolError(f"{where}: {self.name}={value} is no config key id ({', '.join(map(str, CONFIG_BY_ID))})")
+                raise ProtocolError(
+                    f"{where}: {self.name}={value} is no config key id ({', '.join(map(str, CONFIG_BY_ID))})"
+                )
         elif self.kind.startswith("enum:"):
             if value not in ENUMS[table].by_value:
-                raise ProtocolError(f"{where}: {self.name}={value} is not a value of {table} "
-                                    f"({', '.join(f'{e.value}={e.name}' for e in ENUMS[table].entries)})")
+                raise ProtocolError(
+                    f"{where}: {self.name}={value} is not a value of {table} "
+                    f"({', '.join(f'{e.value}={e.name}' for e in ENUMS[table].entries)})"
+                )
         elif self.kind.startswith("bits:"):
             if value < 0 or value & ~BITS[table].all:
-                raise ProtocolError(f"{where}: {self.name}=0x{value:X} has bits outside {table} (0x{BITS[table].all:X})")
+                raise ProtocolError(
+                    f"{where}: {self.name}=0x{value:X} has bits outside {table} (0x{BITS[table].all:X})"
+                )
         elif not self.min <= value <= self.max:
             raise ProtocolError(f"{where}: {self.name}={value} is outside {self.describe_range()}")
         return value
@@ -47,8 +55,8 @@ class Field(FieldSpec):
 @dataclass(frozen=True)
 class RequestDef:
     name: str
-    index: int          # PROTO_REQ_* in the firmware header
-    since: int          # protocol minor that added it
+    index: int  # PROTO_REQ_* in the firmware header
+    since: int  # protocol minor that added it
     doc: str
     args: tuple[Field, ...]
     reply: tuple[Field, ...]
@@ -126,8 +134,10 @@ def _fields(rows) -> tuple[Field, ...]:
     return tuple(Field(*row) for row in rows)
 
 
-REQUESTS = {name: RequestDef(name, i, since, doc, _fields(args), _fields(reply))
-            for i, (name, since, doc, args, reply) in enumerate(T.REQUESTS)}
+REQUESTS = {
+    name: RequestDef(name, i, since, doc, _fields(args), _fields(reply))
+    for i, (name, since, doc, args, reply) in enumerate(T.REQUESTS)
+}
 EVENTS = {name: EventDef(name, i, since, doc, _fields(flds)) for i, (name, since, doc, flds) in enumerate(T.EVENTS)}
 ERRORS = {code: ErrorDef(code, name, doc) for code, name, doc in T.ERRORS}
 ERRORS_BY_NAME = {e.name: e for e in ERRORS.values()}

@@ -1,4 +1,5 @@
 """Frame encoder and the byte-stream decoder: the host side of firmware/core/frame.c."""
+
 from __future__ import annotations
 
 import re
@@ -10,13 +11,13 @@ from .crc import crc16
 from .message import NAK_FIELDS, Message, ack, check_fields, event, make_nak, nak, request
 from .schema import INT32_MAX, INT32_MIN
 
-BODY_MAX = MAX_FRAME_BYTES - 2        # bytes between '$' and '\n'
-LINE_CAP = MAX_FRAME_BYTES - 1        # ... plus the optional '\r'
+BODY_MAX = MAX_FRAME_BYTES - 2  # bytes between '$' and '\n'
+LINE_CAP = MAX_FRAME_BYTES - 1  # ... plus the optional '\r'
 REPLY_NAMES = ("ACK", "NAK")
 
 _SPECIAL = re.compile(rb"[$\n" + re.escape(bytes([ESTOP_BYTE])) + rb"]")
 _TAIL = re.compile(rb"\*([0-9A-F]{4})\Z")
-_NUMBER = rb"(?:0|-?[1-9][0-9]*)"       # one spelling per number: no "+1", "01" or "-0"
+_NUMBER = rb"(?:0|-?[1-9][0-9]*)"  # one spelling per number: no "+1", "01" or "-0"
 _BODY = re.compile(rb"(0|[1-9][0-9]*),([A-Z][A-Z0-9_]*)(?:,([A-Z][A-Z0-9_]*|\?))?((?:," + _NUMBER + rb")*)\Z")
 
 
@@ -48,13 +49,14 @@ def encode(message: Message) -> bytes:
 @dataclass
 class DecoderCounters:
     """What FrameDecoder accepted and dropped; every rejected line counts once."""
-    frames_ok: int = 0      # messages returned
-    crc_errors: int = 0     # well-formed tail, CRC mismatch
-    bad_frames: int = 0     # grammar, wrong field count, frame cut short by a new '$'
-    unknown: int = 0        # CRC and grammar fine, but a name this host does not know
-    overruns: int = 0       # lines longer than MAX_FRAME_BYTES, skipped to their '\n'
-    junk_bytes: int = 0     # bytes outside frames, CR and LF not counted
-    estop_bytes: int = 0    # E-stop bytes (a device never sends them; ignored)
+
+    frames_ok: int = 0  # messages returned
+    crc_errors: int = 0  # well-formed tail, CRC mismatch
+    bad_frames: int = 0  # grammar, wrong field count, frame cut short by a new '$'
+    unknown: int = 0  # CRC and grammar fine, but a name this host does not know
+    overruns: int = 0  # lines longer than MAX_FRAME_BYTES, skipped to their '\n'
+    junk_bytes: int = 0  # bytes outside frames, CR and LF not counted
+    estop_bytes: int = 0  # E-stop bytes (a device never sends them; ignored)
 
 
 class FrameDecoder:
@@ -103,7 +105,7 @@ class FrameDecoder:
             self.counters.junk_bytes += len(chunk) - chunk.count(b"\r")
             return
         if len(self._buf) + end - start > LINE_CAP:
-            self._too_long(bytes(self._buf) + data[start:start + LINE_CAP + 1 - len(self._buf)])
+            self._too_long(bytes(self._buf) + data[start : start + LINE_CAP + 1 - len(self._buf)])
             self._discarding = True
             return
         self._buf += data[start:end]

@@ -1,4 +1,5 @@
 """Emits firmware/core/protocol_gen.h: constants, enums, the error table and flash-resident tables."""
+
 from __future__ import annotations
 
 from .schema import Spec
@@ -95,8 +96,11 @@ def _define_lines(items) -> list[str]:
 
 
 def _x_list(name: str, args: str, rows: list[str]) -> list[str]:
-    return ([f"// {name}(X) calls X({args}) once per row.", f"#define {name}(X) \\"]
-            + [f"  X({row}) \\" for row in rows] + ["  /* end */"])
+    return (
+        [f"// {name}(X) calls X({args}) once per row.", f"#define {name}(X) \\"]
+        + [f"  X({row}) \\" for row in rows]
+        + ["  /* end */"]
+    )
 
 
 def _range(lo: int, hi: int) -> str:
@@ -139,23 +143,34 @@ def render(spec: Spec) -> str:
         "",
     ]
     titles = {
-        "const": "Wire constants", "STATE": "States (enum:states)", "REASON": "State-change reasons",
-        "CFGSTAT": "Config load status", "FAULT": "Fault bits (masks)", "FLAG": "Status flag bits (masks)",
-        "CAP": "Capability bits (masks)", "RESET": "Reset cause bits (masks)",
-        "ERR": "Error codes (NAK), one table with PROTO_ERROR_LIST", "REQ": "Requests: index into proto_requests",
-        "REQFIELDS": "Request argument / reply field counts and indices", "EVT": "Events: index into proto_events",
-        "EVTFIELDS": "Event field counts and indices", "REC": "Shared records (HELLO reply = BOOT, STATUS = TEL)",
+        "const": "Wire constants",
+        "STATE": "States (enum:states)",
+        "REASON": "State-change reasons",
+        "CFGSTAT": "Config load status",
+        "FAULT": "Fault bits (masks)",
+        "FLAG": "Status flag bits (masks)",
+        "CAP": "Capability bits (masks)",
+        "RESET": "Reset cause bits (masks)",
+        "ERR": "Error codes (NAK), one table with PROTO_ERROR_LIST",
+        "REQ": "Requests: index into proto_requests",
+        "REQFIELDS": "Request argument / reply field counts and indices",
+        "EVT": "Events: index into proto_events",
+        "EVTFIELDS": "Event field counts and indices",
+        "REC": "Shared records (HELLO reply = BOOT, STATUS = TEL)",
         "CFG": "Config keys: wire id, range, default",
     }
     for group, title in titles.items():
         if group in groups:
             lines += [f"// ---- {title}", *_define_lines(groups[group]), ""]
-    lines += _x_list("PROTO_ERROR_LIST", "code, NAME, description",
-                     [f"{e.value}, {e.name}, {c_string(e.doc)}" for e in spec.errors])
+    lines += _x_list(
+        "PROTO_ERROR_LIST", "code, NAME, description", [f"{e.value}, {e.name}, {c_string(e.doc)}" for e in spec.errors]
+    )
     lines += [""]
-    lines += _x_list("PROTO_CFG_LIST", "id, NAME, min, max, default",
-                     [f"{k.id}, {k.name.upper()}, {_c_int32(k.min)}, {_c_int32(k.max)}, {_c_int32(k.default)}"
-                      for k in spec.config])
+    lines += _x_list(
+        "PROTO_CFG_LIST",
+        "id, NAME, min, max, default",
+        [f"{k.id}, {k.name.upper()}, {_c_int32(k.min)}, {_c_int32(k.max)}, {_c_int32(k.default)}" for k in spec.config],
+    )
     nargs_total = sum(len(r.args) for r in spec.requests)
     lines += [
         "",

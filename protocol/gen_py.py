@@ -1,4 +1,5 @@
 """Emits protocol/_tables.py: the spec as plain Python literals, loaded by the host codec."""
+
 from __future__ import annotations
 
 from .schema import FieldSpec, Spec
@@ -43,12 +44,19 @@ def render(spec: Spec) -> str:
         lines += _table(table.upper(), "(name, bit, doc)", [f"({e.name!r}, {e.value}, {e.doc!r})" for e in entries])
     lines += _table("ERRORS", "(code, name, doc)", [f"({e.value}, {e.name!r}, {e.doc!r})" for e in spec.errors])
     lines += ["# fields are (name, kind, min, max, unit, doc)"]
-    lines += _table("REQUESTS", "(name, since_minor, doc, args, reply) in spec order",
-                    [f"({r.name!r}, {r.since}, {r.doc!r}, {_fields(r.args)}, {_fields(r.reply)})"
-                     for r in spec.requests])
-    lines += _table("EVENTS", "(name, since_minor, doc, fields) in spec order",
-                    [f"({e.name!r}, {e.since}, {e.doc!r}, {_fields(e.fields)})" for e in spec.events])
-    lines += _table("CONFIG", "(id, name, unit, min, max, default, doc)",
-                    [f"({k.id}, {k.name!r}, {k.unit!r}, {k.min}, {k.max}, {k.default}, {k.doc!r})"
-                     for k in spec.config])
+    lines += _table(
+        "REQUESTS",
+        "(name, since_minor, doc, args, reply) in spec order",
+        [f"({r.name!r}, {r.since}, {r.doc!r}, {_fields(r.args)}, {_fields(r.reply)})" for r in spec.requests],
+    )
+    lines += _table(
+        "EVENTS",
+        "(name, since_minor, doc, fields) in spec order",
+        [f"({e.name!r}, {e.since}, {e.doc!r}, {_fields(e.fields)})" for e in spec.events],
+    )
+    lines += _table(
+        "CONFIG",
+        "(id, name, unit, min, max, default, doc)",
+        [f"({k.id}, {k.name!r}, {k.unit!r}, {k.min}, {k.max}, {k.default}, {k.doc!r})" for k in spec.config],
+    )
     return "\n".join(lines).rstrip() + "\n"

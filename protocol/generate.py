@@ -1,10 +1,11 @@
 """Generates the protocol's derived files from protocol/spec.toml, or checks that they are current.
 
-    python -m spinrig.protocol.generate            # validate the spec, write every generated file
-    python -m spinrig.protocol.generate --check    # regenerate into a temp dir, fail if any differs
-    python -m spinrig.protocol.generate --crc BODY # CRC of a frame body (for hand-written vectors)
-    python -m spinrig.protocol.generate --canonical  # print the text the schema hash is taken of
+python -m spinrig.protocol.generate            # validate the spec, write every generated file
+python -m spinrig.protocol.generate --check    # regenerate into a temp dir, fail if any differs
+python -m spinrig.protocol.generate --crc BODY # CRC of a frame body (for hand-written vectors)
+python -m spinrig.protocol.generate --canonical  # print the text the schema hash is taken of
 """
+
 from __future__ import annotations
 
 import argparse
@@ -49,11 +50,13 @@ def stale(spec_path: Path, root: Path) -> list[tuple[str, list[str]]]:
         for rel in OUTPUTS:
             fresh = (Path(tmp) / rel).read_text(encoding="utf-8").splitlines(keepends=True)
             committed_path = root / rel
-            committed = (committed_path.read_text(encoding="utf-8").splitlines(keepends=True)
-                         if committed_path.exists() else [])
+            committed = (
+                committed_path.read_text(encoding="utf-8").splitlines(keepends=True) if committed_path.exists() else []
+            )
             if fresh != committed:
-                out.append((rel, list(difflib.unified_diff(committed, fresh, f"{rel} (committed)",
-                                                           f"{rel} (from spec)", n=1))))
+                out.append(
+                    (rel, list(difflib.unified_diff(committed, fresh, f"{rel} (committed)", f"{rel} (from spec)", n=1)))
+                )
     return out
 
 

@@ -1,11 +1,21 @@
 """One protocol message (request, ACK, NAK or event) and the spec-checked builders that make them."""
+
 from __future__ import annotations
 
 from dataclasses import dataclass, field
 
 from ._tables import SEQ_MAX
-from .catalog import (CONFIG_BY_ID, ERRORS, EVENTS, REQUESTS, ErrorDef, Field, ProtocolError, error_by_code,
-                      error_by_name)
+from .catalog import (
+    CONFIG_BY_ID,
+    ERRORS,
+    EVENTS,
+    REQUESTS,
+    ErrorDef,
+    Field,
+    ProtocolError,
+    error_by_code,
+    error_by_name,
+)
 
 KINDS = ("request", "ack", "nak", "event")
 NAK_FIELDS = (Field("code", "int", 1, 255, "", "Error code (see the error table)."),)
@@ -22,6 +32,7 @@ class Message:
     request  the request a request/ACK/NAK is or answers (None for events and for "NAK,?")
     error    the error of a NAK
     """
+
     kind: str
     seq: int
     name: str
@@ -56,8 +67,9 @@ def check_fields(where: str, spec: tuple[Field, ...], values: dict) -> dict[str,
     extra = [n for n in values if n not in names]
     if missing or extra:
         expected = ", ".join(names) or "no fields"
-        problems = ([f"missing {', '.join(missing)}"] if missing else []) + \
-                   ([f"unknown {', '.join(extra)}"] if extra else [])
+        problems = ([f"missing {', '.join(missing)}"] if missing else []) + (
+            [f"unknown {', '.join(extra)}"] if extra else []
+        )
         raise ProtocolError(f"{where}: {'; '.join(problems)} (expects {expected})")
     out = {}
     for f in spec:

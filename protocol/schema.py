@@ -1,4 +1,5 @@
 """Loads protocol/spec.toml, validates it and resolves it into the model every generator uses."""
+
 from __future__ import annotations
 
 import re
@@ -13,8 +14,8 @@ SPEC_PATH = Path(__file__).resolve().with_name("spec.toml")
 INT32_MIN, INT32_MAX = -(2**31), 2**31 - 1
 CRC_TAIL = len("*XXXX\n")  # '*', four hex digits, '\n'
 
-VALUE_TABLES = ("states", "reasons", "config_status")          # enum:<table>, plus enum:config
-BIT_TABLES = ("faults", "flags", "caps", "reset_causes")       # bits:<table>
+VALUE_TABLES = ("states", "reasons", "config_status")  # enum:<table>, plus enum:config
+BIT_TABLES = ("faults", "flags", "caps", "reset_causes")  # bits:<table>
 RESERVED_NAMES = ("ACK", "NAK")
 
 MESSAGE_NAME = re.compile(r"[A-Z][A-Z0-9_]*\Z")
@@ -29,6 +30,7 @@ class SpecError(ValueError):
 @dataclass(frozen=True)
 class Entry:
     """One row of an enumeration (value), bit table (bit) or the error table (code)."""
+
     name: str
     value: int
     doc: str
@@ -37,6 +39,7 @@ class Entry:
 @dataclass(frozen=True)
 class FieldSpec:
     """One integer field of a message; kind is int, enum:<table>, bits:<table> or config_value."""
+
     name: str
     kind: str
     min: int
@@ -58,10 +61,10 @@ class FieldSpec:
 class RequestSpec:
     name: str
     doc: str
-    since: int                      # protocol minor version that added it
+    since: int  # protocol minor version that added it
     args: tuple[FieldSpec, ...]
     reply: tuple[FieldSpec, ...]
-    reply_record: str | None        # shared record name when the reply is one
+    reply_record: str | None  # shared record name when the reply is one
 
 
 @dataclass(frozen=True)
@@ -90,6 +93,7 @@ class ConfigKey:
 @dataclass
 class Spec:
     """The resolved spec: every table in spec order, ranges resolved from kinds."""
+
     name: str
     version: tuple[int, int]
     baud: int
@@ -99,8 +103,8 @@ class Spec:
     seq_max: int
     estop_byte: int
     crc: dict
-    enums: dict[str, tuple[Entry, ...]] = field(default_factory=dict)   # VALUE_TABLES
-    bits: dict[str, tuple[Entry, ...]] = field(default_factory=dict)    # BIT_TABLES
+    enums: dict[str, tuple[Entry, ...]] = field(default_factory=dict)  # VALUE_TABLES
+    bits: dict[str, tuple[Entry, ...]] = field(default_factory=dict)  # BIT_TABLES
     errors: tuple[Entry, ...] = ()
     records: dict[str, tuple[str, tuple[FieldSpec, ...]]] = field(default_factory=dict)
     requests: tuple[RequestSpec, ...] = ()
@@ -114,9 +118,11 @@ class Spec:
 
     def canonical(self) -> str:
         """The wire-relevant spec as text (no docs, no defaults); PROTOCOL.md documents the form."""
-        lines = [f"protocol {self.name} {self.version[0]}.{self.version[1]}",
-                 f"frame {self.baud} {self.framing} {self.max_frame_bytes} {self.max_fields} "
-                 f"{self.seq_max} {self.estop_byte} {self.crc['name']}"]
+        lines = [
+            f"protocol {self.name} {self.version[0]}.{self.version[1]}",
+            f"frame {self.baud} {self.framing} {self.max_frame_bytes} {self.max_fields} "
+            f"{self.seq_max} {self.estop_byte} {self.crc['name']}",
+        ]
         for table, entries in self.enums.items():
             lines += [f"enum {table} {e.value} {e.name}" for e in sorted(entries, key=lambda e: e.value)]
         for table, entries in self.bits.items():
@@ -129,8 +135,9 @@ class Spec:
         for evt in sorted(self.events, key=lambda e: e.name):
             lines.append(f"event {evt.name} {evt.since}")
             lines += [_canonical_field("field", f) for f in evt.fields]
-        lines += [f"config {k.id} {k.name} {k.min} {k.max} {k.unit}".rstrip()
-                  for k in sorted(self.config, key=lambda k: k.id)]
+        lines += [
+            f"config {k.id} {k.name} {k.min} {k.max} {k.unit}".rstrip() for k in sorted(self.config, key=lambda k: k.id)
+        ]
         lines.append(f"config_version {self.config_version}")
         return "\n".join(lines) + "\n"
 
@@ -152,8 +159,7 @@ class Spec:
         for req in self.requests:
             out.append((f"request {req.name}", length([req.name], req.args)))
             out.append((f"ACK {req.name}", length(["ACK", req.name], req.reply)))
-        out.append((f"NAK {longest_request}", length(["NAK", longest_request], [])
-                    + 1 + code_width))
+        out.append((f"NAK {longest_request}", length(["NAK", longest_request], []) + 1 + code_width))
         out += [(f"event {e.name}", length([e.name], e.fields)) for e in self.events]
         return out
 
@@ -224,8 +230,9 @@ def _entries(raw, table: str, value_key: str, lo: int, hi: int, problem) -> tupl
             continue
         if not MESSAGE_NAME.match(str(row["name"])):
             problem(where, f"name {row['name']!r} must match [A-Z][A-Z0-9_]*")
-        out.append(Entry(str(row["name"]), _int(row[value_key], f"{where}.{value_key}", problem, lo, hi),
-                         str(row["doc"])))
+        out.append(
+            Entry(str(row["name"]), _int(row[value_key], f"{where}.{value_key}", problem, lo, hi), str(row["doc"]))
+        )
     _unique(out, table, problem)
     return tuple(out)
 
@@ -242,17 +249,18 @@ def _unique(entries, table: str, problem, attrs=("name", "value")):
 
 def _resolve(raw: dict, problem) -> Spec | None:
     proto = raw.get("protocol")
-    required = {"name", "version", "baud", "framing", "max_frame_bytes", "max_fields", "seq_max",
-                "estop_byte", "crc"}
+    required = {"name", "version", "baud", "framing", "max_frame_bytes", "max_fields", "seq_max", "estop_byte", "crc"}
     if not _keys(proto, "protocol", required, set(), problem):
         return None
     version = proto["version"]
-    if not (isinstance(version, list) and len(version) == 2
-            and all(isinstance(v, int) and 0 <= v <= 255 for v in version)):
+    if not (
+        isinstance(version, list) and len(version) == 2 and all(isinstance(v, int) and 0 <= v <= 255 for v in version)
+    ):
         problem("protocol.version", "must be [major, minor], each 0..255")
         version = [0, 0]
     spec = Spec(
-        name=str(proto["name"]), version=(version[0], version[1]),
+        name=str(proto["name"]),
+        version=(version[0], version[1]),
         baud=_int(proto["baud"], "protocol.baud", problem, 300, 4_000_000),
         framing=str(proto["framing"]),
         # frame_rx_t keeps the line length in a uint8_t and the seq is formatted from a uint8_t.
@@ -273,8 +281,7 @@ def _resolve(raw: dict, problem) -> Spec | None:
         if not isinstance(rows, list):
             problem(where, "must be an array of fields or the name of a record")
             return ()
-        out = tuple(f for i, row in enumerate(rows)
-                    if (f := _field(spec, row, f"{where}[{i}]", problem)) is not None)
+        out = tuple(f for i, row in enumerate(rows) if (f := _field(spec, row, f"{where}[{i}]", problem)) is not None)
         _unique(out, where, problem, attrs=("name",))
         return out
 
@@ -298,8 +305,16 @@ def _resolve(raw: dict, problem) -> Spec | None:
             continue
         where = f"requests.{row['name']}"
         reply, record = fields_or_record(row["reply"], f"{where}.reply")
-        requests.append(RequestSpec(str(row["name"]), str(row["doc"]), _since(spec, row, where, problem),
-                                    fields(row["args"], f"{where}.args"), reply, record))
+        requests.append(
+            RequestSpec(
+                str(row["name"]),
+                str(row["doc"]),
+                _since(spec, row, where, problem),
+                fields(row["args"], f"{where}.args"),
+                reply,
+                record,
+            )
+        )
     spec.requests = tuple(requests)
     events = []
     for i, row in enumerate(raw.get("events", [])):
@@ -308,8 +323,7 @@ def _resolve(raw: dict, problem) -> Spec | None:
             continue
         where = f"events.{row['name']}"
         flds, record = fields_or_record(row["fields"], f"{where}.fields")
-        events.append(EventSpec(str(row["name"]), str(row["doc"]), _since(spec, row, where, problem),
-                                flds, record))
+        events.append(EventSpec(str(row["name"]), str(row["doc"]), _since(spec, row, where, problem), flds, record))
     spec.events = tuple(events)
     return spec
 
@@ -334,9 +348,15 @@ def _config(raw: dict, problem) -> tuple[tuple[ConfigKey, ...], int]:
         where = f"config.{row['name']}"
         if not FIELD_NAME.match(str(row["name"])):
             problem(where, "name must match [a-z][a-z0-9_]*")
-        key = ConfigKey(_int(row["id"], f"{where}.id", problem, 1, 255), str(row["name"]), str(row["unit"]),
-                        _int(row["min"], f"{where}.min", problem), _int(row["max"], f"{where}.max", problem),
-                        _int(row["default"], f"{where}.default", problem), str(row["doc"]))
+        key = ConfigKey(
+            _int(row["id"], f"{where}.id", problem, 1, 255),
+            str(row["name"]),
+            str(row["unit"]),
+            _int(row["min"], f"{where}.min", problem),
+            _int(row["max"], f"{where}.max", problem),
+            _int(row["default"], f"{where}.default", problem),
+            str(row["doc"]),
+        )
         if key.min > key.max:
             problem(where, f"min {key.min} > max {key.max}")
         elif not key.min <= key.default <= key.max:
@@ -365,8 +385,11 @@ def _field(spec: Spec, row, where: str, problem) -> FieldSpec | None:
     elif kind.startswith("bits:") and table in spec.bits:
         lo, hi = 0, sum(1 << e.value for e in spec.bits[table])
     elif kind not in ("int", "config_value"):
-        problem(where, f"kind {kind!r} is not int, config_value, enum:<{'|'.join(VALUE_TABLES)}|config> "
-                       f"or bits:<{'|'.join(BIT_TABLES)}>")
+        problem(
+            where,
+            f"kind {kind!r} is not int, config_value, enum:<{'|'.join(VALUE_TABLES)}|config> "
+            f"or bits:<{'|'.join(BIT_TABLES)}>",
+        )
     if kind != "int" and ("min" in row or "max" in row):
         problem(where, f"min/max come from kind {kind!r}; remove them")
     lo = _int(lo, f"{where}.min", problem)
@@ -379,8 +402,16 @@ def _field(spec: Spec, row, where: str, problem) -> FieldSpec | None:
 def _check(spec: Spec, problem):
     """Rules across tables: names, field counts, frame lengths, CRC, E-stop byte, C identifiers."""
     crc = spec.crc
-    expected = {"name": CRC_NAME, "width": 16, "poly": CRC_POLY, "init": CRC_INIT, "refin": False,
-                "refout": False, "xorout": 0, "check": CRC_CHECK}
+    expected = {
+        "name": CRC_NAME,
+        "width": 16,
+        "poly": CRC_POLY,
+        "init": CRC_INIT,
+        "refin": False,
+        "refout": False,
+        "xorout": 0,
+        "check": CRC_CHECK,
+    }
     if crc != expected:
         problem("protocol.crc", f"only {expected} is implemented (crc.py, frame.c)")
     if crc16(b"123456789") != CRC_CHECK:
@@ -402,11 +433,11 @@ def _check(spec: Spec, problem):
         _check_fields(spec, f"events.{evt.name}.fields", evt.fields, problem)
     for what, length in spec.worst_case_frames():
         if length > spec.max_frame_bytes:
-            problem("protocol.max_frame_bytes",
-                    f"{what} can be {length} bytes long, more than {spec.max_frame_bytes}")
+            problem("protocol.max_frame_bytes", f"{what} can be {length} bytes long, more than {spec.max_frame_bytes}")
     if not spec.requests or not spec.events:
         problem("spec", "needs requests and events")
     from .gen_c import c_identifiers  # the header's names must not collide
+
     idents = c_identifiers(spec)
     for ident in sorted({i for i in idents if idents.count(i) > 1}):
         problem("C header", f"identifier {ident} would be defined twice")
@@ -417,5 +448,5 @@ def _check_fields(spec: Spec, where: str, flds, problem):
         problem(where, f"{len(flds)} fields, more than max_fields {spec.max_fields}")
     names = [f.name for f in flds]
     for f in flds:
-        if f.kind == "config_value" and "key" not in names[:names.index(f.name)]:
+        if f.kind == "config_value" and "key" not in names[: names.index(f.name)]:
             problem(f"{where}.{f.name}", "a config_value field needs an enum:config field named key before it")

@@ -10,16 +10,28 @@ The physics is in sim/MODEL.md; parameters by name in sim/params.py. The names b
 module on first use (PEP 562), so `import spinrig.sim` is instant and a single prediction needs
 neither numpy (loaded by the array functions), scipy (the fit) nor matplotlib (the plots).
 """
+
 import importlib
 
 _EXPORTS = {
-    "predict": "model", "predict_many": "model", "Prediction": "model", "BounceVelocity": "model",
+    "predict": "model",
+    "predict_many": "model",
+    "Prediction": "model",
+    "BounceVelocity": "model",
     "Trajectory": "model",
-    "uncertainty": "uncertainty", "Uncertainty": "uncertainty",
-    "aim": "aim", "Unreachable": "aim",
-    "fit_parameters": "fitting", "FitError": "fitting", "FitResult": "fitting",
-    "Profile": "profiles", "ProfileError": "profiles", "list_profiles": "profiles", "load_profile": "profiles",
-    "save_user_profile": "profiles", "user_profile_dir": "profiles",
+    "uncertainty": "uncertainty",
+    "Uncertainty": "uncertainty",
+    "aim": "aim",
+    "Unreachable": "aim",
+    "fit_parameters": "fitting",
+    "FitError": "fitting",
+    "FitResult": "fitting",
+    "Profile": "profiles",
+    "ProfileError": "profiles",
+    "list_profiles": "profiles",
+    "load_profile": "profiles",
+    "save_user_profile": "profiles",
+    "user_profile_dir": "profiles",
     "PARAMETERS": "params",
 }
 
@@ -35,7 +47,7 @@ def __getattr__(name):
         globals().update({export: getattr(module, export) for export, where in _EXPORTS.items() if where == home})
         return globals()[name]
     try:
-        value = importlib.import_module(f"spinrig.sim.{name}")      # a submodule, e.g. sim.essay
+        value = importlib.import_module(f"spinrig.sim.{name}")  # a submodule, e.g. sim.essay
     except ModuleNotFoundError as exc:
         if exc.name != f"spinrig.sim.{name}":
             raise

@@ -3,8 +3,9 @@
 Every function here is plain arithmetic, so it takes Python floats (fast single predictions) and
 numpy arrays (vectorised sweeps) alike.
 """
-from dataclasses import dataclass
+
 import math
+from dataclasses import dataclass
 
 
 @dataclass(frozen=True)
@@ -20,13 +21,16 @@ class Coefficients:
     source: str
 
 
-AERO = {c.name: c for c in (
-    # Stepanek, A. (1988) "The aerodynamics of tennis balls - the topspin lob", Am. J. Phys. 56, 138.
-    # The essay prints 2.503 for 22.503 (a dropped digit).
-    Coefficients("stepanek", 0.508, 22.503, 4.196, 2.022, 0.981, "Stepanek 1988, wind tunnel"),
-    # The rounded form of Cross's trajectory notes, used by the essay's program.
-    Coefficients("cross", 0.55, 22.5, 4.2, 2.0, 1.0, "Cross, Ball Trajectories (rounded)"),
-)}
+AERO = {
+    c.name: c
+    for c in (
+        # Stepanek, A. (1988) "The aerodynamics of tennis balls - the topspin lob", Am. J. Phys. 56, 138.
+        # The essay prints 2.503 for 22.503 (a dropped digit).
+        Coefficients("stepanek", 0.508, 22.503, 4.196, 2.022, 0.981, "Stepanek 1988, wind tunnel"),
+        # The rounded form of Cross's trajectory notes, used by the essay's program.
+        Coefficients("cross", 0.55, 22.5, 4.2, 2.0, 1.0, "Cross, Ball Trajectories (rounded)"),
+    )
+}
 
 
 def coefficients(name):
@@ -43,7 +47,7 @@ def drag_lift(s, co):
     (a + b S^-2.5)^-0.4 = S (a S^2.5 + b)^-0.4   and   1 / (a + b/S) = S / (a S + b).
     """
     a = abs(s)
-    return co.cd0 + a * (co.cd_a * a ** 2.5 + co.cd_b) ** -0.4, s / (co.cl_a * a + co.cl_b)
+    return co.cd0 + a * (co.cd_a * a**2.5 + co.cd_b) ** -0.4, s / (co.cl_a * a + co.cl_b)
 
 
 def acceleration_function(r_omega, c, g, co):
@@ -59,10 +63,11 @@ def acceleration_function(r_omega, c, g, co):
         v = (vx * vx + vy * vy) ** 0.5
         s = r_omega / v
         a = abs(s)
-        cd = cd0 + a * (cd_a * a ** 2.5 + cd_b) ** -0.4
+        cd = cd0 + a * (cd_a * a**2.5 + cd_b) ** -0.4
         lift = s / (cl_a * a + cl_b)
         cv = c * v
         return -cv * (cd * vx - lift * vy), -cv * (lift * vx + cd * vy) - g
+
     return accel
 
 

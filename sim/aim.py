@@ -1,13 +1,14 @@
 """aim(): the spins in -16..16 Hz that land the second bounce at a given distance."""
+
 import numpy as np
 
 from spinrig.sim.model import predict, predict_many
 from spinrig.sim.params import SPIN_LIMIT_HZ
 
-GRID_HZ = 0.1          # scan step; the physics curves change by < 3 mm per step
-JUMP_M = 0.05          # a change larger than this between scan points is a discontinuity (essay mode)
+GRID_HZ = 0.1  # scan step; the physics curves change by < 3 mm per step
+JUMP_M = 0.05  # a change larger than this between scan points is a discontinuity (essay mode)
 TOLERANCE_HZ = 1e-9
-MISS_M = 1e-4          # a bisected spin farther than this from the target sat on a jump
+MISS_M = 1e-4  # a bisected spin farther than this from the target sat on a jump
 
 
 class Unreachable(ValueError):
@@ -37,7 +38,7 @@ def aim(distance_m, **options):
         return predict(spin, **options).distance_m - target
 
     found = []
-    for end in (0, -1):                     # a target at either end of the range
+    for end in (0, -1):  # a target at either end of the range
         if abs(miss[end]) < MISS_M and abs(off(spins[end])) < MISS_M:
             found.append(float(spins[end]))
     for i in np.nonzero((miss[:-1] < 0) != (miss[1:] < 0))[0]:

@@ -10,13 +10,14 @@ max_error_m     largest |distance - converged reference| over a dense spin grid 
 vacuum_error_m  |first contact - speed sqrt(2 (height - radius) / g)| with rho = 0
 naive_error_m   the naive loop's own error at 10 Hz, for scale
 """
+
 import json
 import math
-from pathlib import Path
 import statistics
 import subprocess
 import sys
 import time
+from pathlib import Path
 
 import numpy as np
 
@@ -31,13 +32,13 @@ def naive_distance(spin_hz, p, dt=1e-5):
     Euler at a fixed dt, stop at the first step below the ground; the same physics as `slide`.
     """
     radius, g = p["radius"], p["g"]
-    constant = p["rho"] * math.pi * radius ** 2 / (2 * p["mass"])
+    constant = p["rho"] * math.pi * radius**2 / (2 * p["mass"])
 
     def coefficients(speed, omega):
         s = radius * abs(omega) / speed
         if s == 0:
             return 0.508, 0.0
-        return 0.508 + 1 / (22.503 + 4.196 / s ** 2.5) ** 0.4, 1 / (2.022 + 0.981 / s)
+        return 0.508 + 1 / (22.503 + 4.196 / s**2.5) ** 0.4, 1 / (2.022 + 0.981 / s)
 
     def acceleration_x(vx, vy, speed, cd, cl, sigma):
         return -constant * speed * (cd * vx + sigma * cl * vy)
@@ -51,7 +52,7 @@ def naive_distance(spin_hz, p, dt=1e-5):
     for flight in (1, 2):
         while True:
             vx, vy = vxs[-1], vys[-1]
-            speed = math.sqrt(vx ** 2 + vy ** 2)
+            speed = math.sqrt(vx**2 + vy**2)
             cd, cl = coefficients(speed, omega)
             sigma = 1 if omega < 0 else -1
             xs.append(xs[-1] + vx * dt)
@@ -60,7 +61,7 @@ def naive_distance(spin_hz, p, dt=1e-5):
             vys.append(vy + acceleration_y(vx, vy, speed, cd, cl, sigma) * dt)
             if ys[-1] <= radius and vys[-1] < 0:
                 break
-        if flight == 1:          # the slide bounce
+        if flight == 1:  # the slide bounce
             vx, vy = vxs[-1], vys[-1]
             jf = p["mu"] * ((1 + p["e_y"]) * abs(vy) + g * p["contact_time"])
             slip = math.copysign(1.0, vx - radius * omega)
@@ -86,16 +87,26 @@ def accuracy(n=240, seed=2024):
     """Max |error| (m) of predict_many and predict against the reference, jittered parameters."""
     rng = np.random.default_rng(seed)
     spins = np.linspace(-16, 16, n) + rng.uniform(-0.06, 0.06, n)
-    jitter = {"mass": (0.055, 0.059), "radius": (0.032, 0.033), "rho": (1.0, 1.25), "height": (0.9, 1.1),
-              "speed": (4.0, 6.0), "angle_deg": (-3.0, 3.0), "launch_vy_per_hz": (0.0, 0.06),
-              "launch_vy_per_hz2": (0.0, 0.006), "e_y": (0.55, 0.65), "mu": (0.3, 0.7), "e_x": (0.0, 0.5),
-              "k": (0.55, 0.67)}
+    jitter = {
+        "mass": (0.055, 0.059),
+        "radius": (0.032, 0.033),
+        "rho": (1.0, 1.25),
+        "height": (0.9, 1.1),
+        "speed": (4.0, 6.0),
+        "angle_deg": (-3.0, 3.0),
+        "launch_vy_per_hz": (0.0, 0.06),
+        "launch_vy_per_hz2": (0.0, 0.006),
+        "e_y": (0.55, 0.65),
+        "mu": (0.3, 0.7),
+        "e_x": (0.0, 0.5),
+        "k": (0.55, 0.67),
+    }
     lanes = {k: rng.uniform(a, b, n) for k, (a, b) in jitter.items()}
     worst = 0.0
     for i, model in enumerate(("slide", "roll", "grip")):
         for aero in ("stepanek", "cross"):
             batch = sim.predict_many(spins, model=model, aero=aero, profile="physics", **lanes)
-            for j in range(i, n, 3):        # every third lane per model: all spins, all models
+            for j in range(i, n, 3):  # every third lane per model: all spins, all models
                 p = {**DEFAULTS, **{k: float(v[j]) for k, v in lanes.items()}}
                 x2 = reference.distance(float(spins[j]), p, model, aero)[1]
                 single = sim.predict(float(spins[j]), model=model, aero=aero, profile="physics", **p).distance_m

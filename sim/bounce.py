@@ -10,6 +10,7 @@ References: H. Brody, "That's how the ball bounces", Phys. Teach. 22 (1984) 494;
 "Kinematics of an ultraelastic rough ball", Am. J. Phys. 37 (1969) 88; R. Cross, "Grip-slip
 behavior of a bouncing ball", Am. J. Phys. 70 (2002) 1093.
 """
+
 from spinrig.sim.lanes import select, sign
 
 MODELS = ("slide", "roll", "grip")

@@ -1,4 +1,5 @@
 """The essay's tables shipped as data (sim/data/*.csv, source named in each file's header)."""
+
 import csv
 from dataclasses import dataclass
 from functools import lru_cache
@@ -46,22 +47,28 @@ def _rows(name):
 @lru_cache(maxsize=None)
 def essay_trials():
     """Tables 2-3: 27 trials (9 settings x 3), ascending setting, negative spin = backspin."""
-    return tuple(Trial(float(r["setting_hz"]), int(r["trial"]), float(r["spin_hz"]), float(r["distance_m"]))
-                 for r in _rows("essay_measurements.csv"))
+    return tuple(
+        Trial(float(r["setting_hz"]), int(r["trial"]), float(r["spin_hz"]), float(r["distance_m"]))
+        for r in _rows("essay_measurements.csv")
+    )
 
 
 @lru_cache(maxsize=None)
 def essay_table4():
     """Table 4 as printed (tests check it equals the averages of essay_trials() when rounded)."""
-    return tuple(Average(*(float(r[k]) for k in ("spin_hz", "spin_unc_hz", "distance_m", "distance_unc_m")))
-                 for r in _rows("essay_table4.csv"))
+    return tuple(
+        Average(*(float(r[k]) for k in ("spin_hz", "spin_unc_hz", "distance_m", "distance_unc_m")))
+        for r in _rows("essay_table4.csv")
+    )
 
 
 @lru_cache(maxsize=None)
 def essay_table1():
     """Table 1 as printed: the essay program's output, -16..16 Hz in steps of 2."""
-    return tuple(Table1Row(*(float(r[k]) for k in ("spin_hz", "distance_m", "min_m", "max_m", "uncertainty_m")))
-                 for r in _rows("essay_table1.csv"))
+    return tuple(
+        Table1Row(*(float(r[k]) for k in ("spin_hz", "distance_m", "min_m", "max_m", "uncertainty_m")))
+        for r in _rows("essay_table1.csv")
+    )
 
 
 def table4_from_trials(trials=None):
@@ -73,6 +80,12 @@ def table4_from_trials(trials=None):
     for setting in sorted(groups):
         spins = [t.spin_hz for t in groups[setting]]
         dists = [t.distance_m for t in groups[setting]]
-        rows.append(Average(sum(spins) / len(spins), (max(spins) - min(spins)) / 2,
-                            sum(dists) / len(dists), (max(dists) - min(dists)) / 2))
+        rows.append(
+            Average(
+                sum(spins) / len(spins),
+                (max(spins) - min(spins)) / 2,
+                sum(dists) / len(dists),
+                (max(dists) - min(dists)) / 2,
+            )
+        )
     return tuple(rows)

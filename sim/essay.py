@@ -29,14 +29,15 @@ kept state is the one at the last whole program step before it, N = ceil(t*/h) -
 reproduced to the printed 0.001 m, and a literal transcription of the program to ~1e-6 m
 (tests/sim/sim_essay_program.py).
 """
+
 import math
 
 from spinrig.sim import params as P
 from spinrig.sim.aero import AERO, drag_constant, drag_lift
 
-STEP = 1e-5            # the program's StepLength (s)
-NODE_STEPS = 400       # program steps per RK4 step of the modified equation (4 ms)
-_FD = 1e-4             # time offset (s) of the central difference for the derivative of a along a
+STEP = 1e-5  # the program's StepLength (s)
+NODE_STEPS = 400  # program steps per RK4 step of the modified equation (4 ms)
+_FD = 1e-4  # time offset (s) of the central difference for the derivative of a along a
 CROSS = AERO["cross"]
 USED = ("mass", "radius", "rho", "g", "height", "speed", "e_y", "mu", "k", "contact_time")
 
@@ -87,11 +88,12 @@ def _field(z, law):
 
 def _rk4(z, ds, law, by_height=False):
     """One RK4 step of the modified equation in time, or in height (Henon) when by_height."""
+
     def rates(state):
         f = _field(state, law)
         return tuple(v / f[1] for v in f) + (1.0 / f[1],) if by_height else f + (1.0,)
 
-    z = tuple(z) + (0.0,)                       # the last component is time
+    z = tuple(z) + (0.0,)  # the last component is time
     k1 = rates(z)
     k2 = rates(tuple(a + 0.5 * ds * b for a, b in zip(z, k1)))
     k3 = rates(tuple(a + 0.5 * ds * b for a, b in zip(z, k2)))
@@ -109,8 +111,8 @@ def _flight(z, law, path):
             break
         z, node = nxt, node + NODE_STEPS
         path.append(z[:2])
-    _, dt = _rk4(z, -z[1], law, by_height=True)           # t* - t_node, where y = 0
-    stop = math.ceil((node * STEP + dt) / STEP) - 1          # the last step with y > 0
+    _, dt = _rk4(z, -z[1], law, by_height=True)  # t* - t_node, where y = 0
+    stop = math.ceil((node * STEP + dt) / STEP) - 1  # the last step with y > 0
     kept, _ = _rk4(z, (stop - node) * STEP, law)
     path.append(kept[:2])
     return kept, stop
@@ -125,17 +127,17 @@ def _bounce(u1, w1, r_omega1, topspin, p):
     slid_u = u1 - mu * (e * (1 + e) * abs(w1) - g_tau)
     slid_omega = omega1 - (mu / (k * radius)) * e * (1 + e) * abs(w1) + g_tau
 
-    def rolling(u):        # the essay's eqs. (8)-(9), with the new v_x in (9)
+    def rolling(u):  # the essay's eqs. (8)-(9), with the new v_x in (9)
         u2 = (u - k * r_omega1) / (1 - k)
         return u2, radius * (u2 - k * r_omega1) / (1 - k)
 
     if topspin and u1 > r_omega1 and slid_u < r_omega1:
         return (rolling(u1)[0], vy2, rolling(u1)[1])
-    if topspin and u1 < r_omega1:         # friction pushes forward (not reached up to 16 Hz)
+    if topspin and u1 < r_omega1:  # friction pushes forward (not reached up to 16 Hz)
         pushed_u = u1 + mu * (1 + e) * vy2 - g_tau
         pushed_omega = omega1 + (mu / (k * radius)) * (1 + e) * vy2 - g_tau
         return (rolling(u1)[0], vy2, rolling(u1)[1]) if pushed_u > r_omega1 else (pushed_u, vy2, pushed_omega)
-    if topspin and u1 == r_omega1:        # already rolling: unchanged
+    if topspin and u1 == r_omega1:  # already rolling: unchanged
         return u1, vy2, omega1
     return slid_u, vy2, slid_omega
 
@@ -155,6 +157,7 @@ def predict(spin_hz, *, trajectory=False, **params):
     divides by zero, it gives the limit of vanishing spin (C_L = 0, C_D = 0.55, slide bounce).
     """
     from spinrig.sim.model import BounceVelocity, Prediction, Trajectory
+
     for name in params:
         P.require_name(name)
     p = constants(**{k: v for k, v in params.items() if k in USED})
@@ -167,16 +170,25 @@ def predict(spin_hz, *, trajectory=False, **params):
     x1, y1, u1, w1 = kept1
     u2, vy2, omega2 = _bounce(u1, w1, r_omega1, topspin, p)
     bounce_index = len(path) - 1
-    turned = omega2 < 0                      # the program's four loops after the bounce
+    turned = omega2 < 0  # the program's four loops after the bounce
     lam = (1 if turned else -1) if topspin else (-1 if turned else 1)
     kept2, n2 = _flight((x1, y1, u2, vy2), (c, g, r_omega1, lam, topspin and turned), path)
     sense = 1.0 if topspin else -1.0
-    return Prediction(spin_hz=float(spin_hz), model="essay", aero="cross", profile="physics", params=p,
-                      distance_m=kept2[0], first_bounce_m=x1, flight_times_s=(n1 * STEP, n2 * STEP),
-                      bounce_velocity=BounceVelocity(u1, w1, u2, vy2),
-                      spin_after_bounce_hz=sense * omega2 / (2 * math.pi),
-                      trajectory=Trajectory(x=[q[0] for q in path], y=[q[1] for q in path],
-                                            bounce_index=bounce_index) if trajectory else None)
+    return Prediction(
+        spin_hz=float(spin_hz),
+        model="essay",
+        aero="cross",
+        profile="physics",
+        params=p,
+        distance_m=kept2[0],
+        first_bounce_m=x1,
+        flight_times_s=(n1 * STEP, n2 * STEP),
+        bounce_velocity=BounceVelocity(u1, w1, u2, vy2),
+        spin_after_bounce_hz=sense * omega2 / (2 * math.pi),
+        trajectory=Trajectory(x=[q[0] for q in path], y=[q[1] for q in path], bounce_index=bounce_index)
+        if trajectory
+        else None,
+    )
 
 
 def table1_row(spin_hz, **params):

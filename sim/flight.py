@@ -11,17 +11,18 @@ below".
 Plain arithmetic throughout: the same code runs on floats (one prediction, ~50 us) and on numpy
 arrays (one lane per spin/parameter set; lanes share the step count of the longest flight).
 """
+
 import math
 
 from spinrig.sim.aero import acceleration_function
 from spinrig.sim.lanes import all_of, any_of, at_least, largest, select
 
-STEPS = 4               # Dormand-Prince steps per flight at least; the error falls as steps^-5
-MAX_STEP_S = 0.12       # at most this long (gravity and lift bend the path)
-DRAG_PER_STEP = 0.02    # at most this c * speed * h per step (the drag's relative change)
-APEX_STEP = 0.7         # near a slow apex the speed |v| ~ |v_x| turns sharply: h <= APEX_STEP |v_x| / g
+STEPS = 4  # Dormand-Prince steps per flight at least; the error falls as steps^-5
+MAX_STEP_S = 0.12  # at most this long (gravity and lift bend the path)
+DRAG_PER_STEP = 0.02  # at most this c * speed * h per step (the drag's relative change)
+APEX_STEP = 0.7  # near a slow apex the speed |v| ~ |v_x| turns sharply: h <= APEX_STEP |v_x| / g
 MAX_STEPS = 400
-MAX_PASSES = 4          # flights whose time estimate was off by more than a step are flown again
+MAX_PASSES = 4  # flights whose time estimate was off by more than a step are flown again
 
 
 # Dormand & Prince (1980), "A family of embedded Runge-Kutta formulae", J. Comput. Appl. Math. 6,
@@ -51,11 +52,13 @@ def _time_step(t, x, y, vx, vy, h, accel):
     u6 = vx + h * (_A61 * a1x + _A62 * a2x + _A63 * a3x + _A64 * a4x + _A65 * a5x)
     v6 = vy + h * (_A61 * a1y + _A62 * a2y + _A63 * a3y + _A64 * a4y + _A65 * a5y)
     a6x, a6y = accel(u6, v6)
-    return (t + h,
-            x + h * (_B1 * vx + _B3 * u3 + _B4 * u4 + _B5 * u5 + _B6 * u6),
-            y + h * (_B1 * vy + _B3 * v3 + _B4 * v4 + _B5 * v5 + _B6 * v6),
-            vx + h * (_B1 * a1x + _B3 * a3x + _B4 * a4x + _B5 * a5x + _B6 * a6x),
-            vy + h * (_B1 * a1y + _B3 * a3y + _B4 * a4y + _B5 * a5y + _B6 * a6y))
+    return (
+        t + h,
+        x + h * (_B1 * vx + _B3 * u3 + _B4 * u4 + _B5 * u5 + _B6 * u6),
+        y + h * (_B1 * vy + _B3 * v3 + _B4 * v4 + _B5 * v5 + _B6 * v6),
+        vx + h * (_B1 * a1x + _B3 * a3x + _B4 * a4x + _B5 * a5x + _B6 * a6x),
+        vy + h * (_B1 * a1y + _B3 * a3y + _B4 * a4y + _B5 * a5y + _B6 * a6y),
+    )
 
 
 def _height_step(t, x, y, vx, vy, dy, accel):
@@ -74,11 +77,13 @@ def _height_step(t, x, y, vx, vy, dy, accel):
     a4x, a4y = accel(u4, v4)
     w4 = 1.0 / v4
     s = dy / 6.0
-    return (t + s * (w1 + 2.0 * (w2 + w3) + w4),
-            x + s * (vx * w1 + 2.0 * (u2 * w2 + u3 * w3) + u4 * w4),
-            y + dy,
-            vx + s * (a1x * w1 + 2.0 * (a2x * w2 + a3x * w3) + a4x * w4),
-            vy + s * (a1y * w1 + 2.0 * (a2y * w2 + a3y * w3) + a4y * w4))
+    return (
+        t + s * (w1 + 2.0 * (w2 + w3) + w4),
+        x + s * (vx * w1 + 2.0 * (u2 * w2 + u3 * w3) + u4 * w4),
+        y + dy,
+        vx + s * (a1x * w1 + 2.0 * (a2x * w2 + a3x * w3) + a4x * w4),
+        vy + s * (a1y * w1 + 2.0 * (a2y * w2 + a3y * w3) + a4y * w4),
+    )
 
 
 def _time_estimate(y, vy, ay, ground):
@@ -88,6 +93,7 @@ def _time_estimate(y, vy, ay, ground):
         square = vy * vy + 2.0 * down * (y - ground)
         return (vy + math.sqrt(square)) / down if down > 0.0 and square >= 0.0 else math.nan
     import numpy as np
+
     with np.errstate(invalid="ignore", divide="ignore"):
         return np.where(down > 0.0, (vy + np.sqrt(vy * vy + 2.0 * down * (y - ground))) / down, np.nan)
 
@@ -95,11 +101,18 @@ def _time_estimate(y, vy, ay, ground):
 def _step_count(duration, vx, vy, c, g, least):
     """Steps for a flight of `duration`: at least `least`, then the limits above (for all lanes)."""
     longest = largest(duration)
-    if math.isnan(longest):                      # a ball that never comes down
+    if math.isnan(longest):  # a ball that never comes down
         return least
     apex = select(vy > 0.0, duration * g / (APEX_STEP * at_least(abs(vx), 1e-6)), 0.0)
-    return min(MAX_STEPS, max(least, math.ceil(largest(c * (vx * vx + vy * vy) ** 0.5 * duration) / DRAG_PER_STEP),
-                              math.ceil(longest / MAX_STEP_S), math.ceil(largest(apex))))
+    return min(
+        MAX_STEPS,
+        max(
+            least,
+            math.ceil(largest(c * (vx * vx + vy * vy) ** 0.5 * duration) / DRAG_PER_STEP),
+            math.ceil(longest / MAX_STEP_S),
+            math.ceil(largest(apex)),
+        ),
+    )
 
 
 def fly(x, y, vx, vy, r_omega, c, g, co, ground, steps=STEPS, nodes=None):
@@ -152,8 +165,7 @@ def sample(nodes, points_per_step=16):
         dt = t1 - t0
         for i in range(1, points_per_step + 1):
             s = i / points_per_step
-            h00, h10, h01, h11 = (2 * s ** 3 - 3 * s ** 2 + 1, s ** 3 - 2 * s ** 2 + s,
-                                  -2 * s ** 3 + 3 * s ** 2, s ** 3 - s ** 2)
+            h00, h10, h01, h11 = (2 * s**3 - 3 * s**2 + 1, s**3 - 2 * s**2 + s, -2 * s**3 + 3 * s**2, s**3 - s**2)
             xs.append(h00 * x0 + h10 * dt * u0 + h01 * x1 + h11 * dt * u1)
             ys.append(h00 * y0 + h10 * dt * v0 + h01 * y1 + h11 * dt * v1)
     return xs, ys

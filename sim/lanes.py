@@ -9,6 +9,7 @@ def select(mask, a, b):
     if isinstance(mask, bool):
         return a if mask else b
     import numpy as np
+
     return np.where(mask, a, b)
 
 
@@ -17,6 +18,7 @@ def sign(value):
     if isinstance(value, float):
         return (value > 0.0) - (value < 0.0)
     import numpy as np
+
     return np.sign(value)
 
 

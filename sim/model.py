@@ -2,8 +2,9 @@
 
 A single prediction runs on floats and never imports numpy (start-up time of `rig predict`).
 """
-from dataclasses import dataclass, asdict
+
 import math
+from dataclasses import asdict, dataclass
 
 from spinrig.sim import params as P
 from spinrig.sim.aero import coefficients, drag_constant
@@ -11,7 +12,7 @@ from spinrig.sim.bounce import LAWS
 from spinrig.sim.flight import fly, sample
 from spinrig.sim.profiles import DEFAULT_PROFILE, MODELS, load_profile
 
-SCALAR_BATCH = 16      # up to this many lanes, a loop over floats beats numpy's per-call overhead
+SCALAR_BATCH = 16  # up to this many lanes, a loop over floats beats numpy's per-call overhead
 
 
 @dataclass(frozen=True)
@@ -86,24 +87,34 @@ def _simulate(spin, p, law, co, record=False):
         cos, sin = math.cos(angle), math.sin(angle)
     else:
         import numpy as np
+
         cos, sin = np.cos(angle), np.sin(angle)
     vx0 = p["speed"] * cos
     vy0 = p["speed"] * sin - (p["launch_vy_per_hz"] + p["launch_vy_per_hz2"] * abs(spin)) * spin
     nodes1, nodes2 = ([], []) if record else (None, None)
     x1, vx1, vy1, t1 = fly(0.0, p["height"], vx0, vy0, r_omega, c, g, co, radius, nodes=nodes1)
-    vx2, vy2, r_omega2 = LAWS[law](vx1, vy1, r_omega, mu=p["mu"], e_y=p["e_y"], k=p["k"], g=g,
-                                   contact_time=p["contact_time"], e_x=p["e_x"])
+    vx2, vy2, r_omega2 = LAWS[law](
+        vx1, vy1, r_omega, mu=p["mu"], e_y=p["e_y"], k=p["k"], g=g, contact_time=p["contact_time"], e_x=p["e_x"]
+    )
     x2, _, _, t2 = fly(x1, radius, vx2, vy2, r_omega2, c, g, co, radius, nodes=nodes2)
     return x1, x2, t1, t2, (vx1, vy1, vx2, vy2), r_omega2, (nodes1, nodes2)
 
 
 def _prediction(spin, law, aero, profile, p, sim, trajectory=None):
     x1, x2, t1, t2, velocities, r_omega2, _ = sim
-    return Prediction(spin_hz=spin, model=law, aero=aero, profile=profile, params=p,
-                      distance_m=x2, first_bounce_m=x1, flight_times_s=(t1, t2),
-                      bounce_velocity=BounceVelocity(*velocities),
-                      spin_after_bounce_hz=r_omega2 / (2.0 * math.pi * p["radius"]),
-                      trajectory=trajectory)
+    return Prediction(
+        spin_hz=spin,
+        model=law,
+        aero=aero,
+        profile=profile,
+        params=p,
+        distance_m=x2,
+        first_bounce_m=x1,
+        flight_times_s=(t1, t2),
+        bounce_velocity=BounceVelocity(*velocities),
+        spin_after_bounce_hz=r_omega2 / (2.0 * math.pi * p["radius"]),
+        trajectory=trajectory,
+    )
 
 
 def predict(spin_hz, *, model=None, aero="stepanek", profile=DEFAULT_PROFILE, trajectory=False, **params):
@@ -123,6 +134,7 @@ def predict(spin_hz, *, model=None, aero="stepanek", profile=DEFAULT_PROFILE, tr
         raise ValueError(f"spin must be a finite number of Hz, got {spin_hz!r}")
     if law == "essay":
         from spinrig.sim import essay
+
         return essay.predict(spin, trajectory=trajectory, **params)
     p = P.resolve(prof.params, params)
     co = coefficients(aero)
@@ -144,6 +156,7 @@ def predict_many(spins_hz, *, model=None, aero="stepanek", profile=DEFAULT_PROFI
     never comes down is NaN. Large batches run as numpy lanes, small ones as a loop over floats.
     """
     import numpy as np
+
     prof = load_profile(profile)
     law = model_name(model, prof)
     spins = np.asarray(spins_hz, dtype=float)
@@ -167,6 +180,7 @@ def predict_many(spins_hz, *, model=None, aero="stepanek", profile=DEFAULT_PROFI
 def _stacked(spins, p, shape, law, aero, prof, overrides):
     """A loop of scalar predictions, stacked into arrays of `shape` (essay mode, small batches)."""
     import numpy as np
+
     spins = np.broadcast_to(spins, shape)
     lanes = {k: np.broadcast_to(v, shape) for k, v in p.items()}
     rows = []
@@ -183,10 +197,17 @@ def _stacked(spins, p, shape, law, aero, prof, overrides):
     def stack(get):
         return np.array([get(r) for r in rows], dtype=float).reshape(shape)
 
-    return Prediction(spin_hz=np.array(spins, dtype=float), model=law, aero=first.aero if first else aero,
-                      profile=first.profile if first else prof.name, params=lanes,
-                      distance_m=stack(lambda r: r.distance_m), first_bounce_m=stack(lambda r: r.first_bounce_m),
-                      flight_times_s=(stack(lambda r: r.flight_times_s[0]), stack(lambda r: r.flight_times_s[1])),
-                      bounce_velocity=BounceVelocity(*(stack(lambda r, f=f: getattr(r.bounce_velocity, f))
-                                                       for f in ("vx_in", "vy_in", "vx_out", "vy_out"))),
-                      spin_after_bounce_hz=stack(lambda r: r.spin_after_bounce_hz))
+    return Prediction(
+        spin_hz=np.array(spins, dtype=float),
+        model=law,
+        aero=first.aero if first else aero,
+        profile=first.profile if first else prof.name,
+        params=lanes,
+        distance_m=stack(lambda r: r.distance_m),
+        first_bounce_m=stack(lambda r: r.first_bounce_m),
+        flight_times_s=(stack(lambda r: r.flight_times_s[0]), stack(lambda r: r.flight_times_s[1])),
+        bounce_velocity=BounceVelocity(
+            *(stack(lambda r, f=f: getattr(r.bounce_velocity, f)) for f in ("vx_in", "vy_in", "vx_out", "vy_out"))
+        ),
+        spin_after_bounce_hz=stack(lambda r: r.spin_after_bounce_hz),
+    )

@@ -1,4 +1,5 @@
 """A terminal picture of the flight: launch point, path, ground line, both bounces with distances."""
+
 import dataclasses
 import math
 
@@ -6,7 +7,7 @@ from spinrig.sim.params import sense
 
 PATH_GLYPHS = {True: "·∘+~", False: ".o+~"}
 MARKS = {True: ("●", "×", "✱", "─", "│", "└"), False: ("o", "x", "*", "-", "|", "+")}
-MARGIN = 8     # columns for the height labels
+MARGIN = 8  # columns for the height labels
 
 
 def with_trajectory(result):
@@ -14,14 +15,18 @@ def with_trajectory(result):
     if result.trajectory is not None:
         return result
     from spinrig.sim import predict
-    again = predict(result.spin_hz, model=result.model, aero=result.aero, profile="physics", trajectory=True,
-                    **result.params)
+
+    again = predict(
+        result.spin_hz, model=result.model, aero=result.aero, profile="physics", trajectory=True, **result.params
+    )
     return dataclasses.replace(result, trajectory=again.trajectory)
 
 
 def _label(result):
-    return (f"{result.spin_hz:+g} Hz {sense(result.spin_hz)}, {result.model}/{result.profile}: first bounce "
-            f"{result.first_bounce_m:.2f} m, second {result.distance_m:.2f} m")
+    return (
+        f"{result.spin_hz:+g} Hz {sense(result.spin_hz)}, {result.model}/{result.profile}: first bounce "
+        f"{result.first_bounce_m:.2f} m, second {result.distance_m:.2f} m"
+    )
 
 
 def render_trajectory(result_or_results, width=72, height=14, *, unicode=True, legend=None):
@@ -62,9 +67,11 @@ def render_trajectory(result_or_results, width=72, height=14, *, unicode=True, l
             ground_line[col] = mark
             text = f"{x:.2f} m"
             start = max(0, min(col - len(text) // 2, len(labels) - len(text)))
-            while start + len(text) < len(labels) and any(c != " " for c in labels[max(start - 1, 0):start + len(text) + 1]):
+            while start + len(text) < len(labels) and any(
+                c != " " for c in labels[max(start - 1, 0) : start + len(text) + 1]
+            ):
                 start += 1
-            labels[start:start + len(text)] = text
+            labels[start : start + len(text)] = text
     launch_height = max(r.trajectory.y[0] for r in results)
     top_row = cell(0.0, launch_height)[0]
     lines = []

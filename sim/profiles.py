@@ -11,11 +11,12 @@ A profile file (the shipped sim/data/rig.toml is one):
 User profiles live in user_profile_dir() = $XDG_CONFIG_HOME/spinrig/profiles (default
 ~/.config/spinrig/profiles), one NAME.toml per profile.
 """
-from dataclasses import dataclass, field
+
 import os
-from pathlib import Path
 import re
 import tomllib
+from dataclasses import dataclass, field
+from pathlib import Path
 
 from spinrig.sim import params as P
 from spinrig.sim.tomlwrite import dumps
@@ -38,7 +39,7 @@ class Profile:
     params: dict
     model: str | None = None
     uncertainty: dict = field(default_factory=dict)
-    correlation: dict | None = None        # {"names": [...], "matrix": [[...]]}
+    correlation: dict | None = None  # {"names": [...], "matrix": [[...]]}
     provenance: dict = field(default_factory=dict)
     source: str = "built-in"
 
@@ -51,9 +52,14 @@ class Profile:
         return {**P.PLUS_MINUS, **self.uncertainty}
 
 
-PHYSICS = Profile("physics", "the essay's constants (Appendix 1): pure physics, nothing fitted",
-                  params={}, model="slide", uncertainty=dict(P.PLUS_MINUS),
-                  provenance={"source": "essay Appendix 1; physics notes (docs/physics.md)"})
+PHYSICS = Profile(
+    "physics",
+    "the essay's constants (Appendix 1): pure physics, nothing fitted",
+    params={},
+    model="slide",
+    uncertainty=dict(P.PLUS_MINUS),
+    provenance={"source": "essay Appendix 1; physics notes (docs/physics.md)"},
+)
 
 
 def user_profile_dir():
@@ -84,7 +90,7 @@ def load_profile(name):
     path = user_profile_dir() / f"{name}.toml"
     if not (isinstance(name, str) and _NAME.match(name)) or not path.is_file():
         raise ProfileError(f"unknown profile {name!r}; available: {', '.join(list_profiles())}")
-    stamp = (str(path), path.stat().st_mtime_ns)       # re-read a user file after it changes
+    stamp = (str(path), path.stat().st_mtime_ns)  # re-read a user file after it changes
     if stamp not in _cache:
         _cache[stamp] = _read(path, str(path))
     return _cache[stamp]
@@ -101,22 +107,29 @@ def _read(path, source):
         values, spread = _checked(doc.get("params", {}), doc.get("uncertainty", {}), model)
     except (ValueError, TypeError, AttributeError) as exc:
         raise ProfileError(f"profile {path}: {exc}") from None
-    return Profile(name=head.get("name", path.stem), description=head.get("description", ""),
-                   params=values, model=model, uncertainty=spread,
-                   correlation=doc.get("correlation"), provenance=doc.get("provenance", {}),
-                   source=source)
+    return Profile(
+        name=head.get("name", path.stem),
+        description=head.get("description", ""),
+        params=values,
+        model=model,
+        uncertainty=spread,
+        correlation=doc.get("correlation"),
+        provenance=doc.get("provenance", {}),
+        source=source,
+    )
 
 
 def _checked(params, uncertainty, model):
     """(params, uncertainty) as floats after checking names, ranges and the model; ValueError if not."""
     if model is not None and model not in MODELS:
         raise ValueError(f"model {model!r} is not one of {', '.join(MODELS)}")
-    return ({name: P.check(name, value) for name, value in params.items()},
-            {P.require_name(name): float(value) for name, value in uncertainty.items()})
+    return (
+        {name: P.check(name, value) for name, value in params.items()},
+        {P.require_name(name): float(value) for name, value in uncertainty.items()},
+    )
 
 
-def profile_document(name, params, *, description, model=None, provenance=None,
-                     uncertainty=None, correlation=None):
+def profile_document(name, params, *, description, model=None, provenance=None, uncertainty=None, correlation=None):
     """The TOML document (nested dicts) of a profile, after checking every value."""
     try:
         values, spread = _checked(params, uncertainty or {}, model)
@@ -129,22 +142,30 @@ def profile_document(name, params, *, description, model=None, provenance=None,
     if spread:
         doc["uncertainty"] = spread
     if correlation:
-        doc["correlation"] = {"names": list(correlation["names"]),
-                              "matrix": [[float(x) for x in row] for row in correlation["matrix"]]}
+        doc["correlation"] = {
+            "names": list(correlation["names"]),
+            "matrix": [[float(x) for x in row] for row in correlation["matrix"]],
+        }
     doc["provenance"] = dict(provenance or {})
     return doc
 
 
-def save_user_profile(name, params, *, description, model=None, provenance=None,
-                      uncertainty=None, correlation=None):
+def save_user_profile(name, params, *, description, model=None, provenance=None, uncertainty=None, correlation=None):
     """Write NAME.toml into user_profile_dir() atomically (a same-folder temp file, then rename)
     and return its path. Refuses built-in names; an existing user profile is replaced."""
     if name in BUILT_IN:
         raise ProfileError(f"{name!r} is a built-in profile and cannot be overwritten; choose another name")
     if not (isinstance(name, str) and _NAME.match(name)):
         raise ProfileError(f"profile name {name!r}: use letters, digits, '.', '_' or '-' (at most 64)")
-    doc = profile_document(name, params, description=description, model=model, provenance=provenance,
-                           uncertainty=uncertainty, correlation=correlation)
+    doc = profile_document(
+        name,
+        params,
+        description=description,
+        model=model,
+        provenance=provenance,
+        uncertainty=uncertainty,
+        correlation=correlation,
+    )
     text = dumps(doc, header=f"spinrig simulation profile {name!r} (load with --profile {name})")
     return write_atomically(user_profile_dir() / f"{name}.toml", text)
 

@@ -4,6 +4,7 @@ Straight from the physics notes (docs/physics.md) and sharing no code with the f
 formulas, if/else bounce laws, scipy's DOP853 at rtol = atol = 1e-12 with event location for the
 ground. ~2 ms per prediction; used by tests/sim and `make bench-sim`, never by predict().
 """
+
 import math
 
 COEFFICIENTS = {"stepanek": (0.508, 22.503, 4.196, 2.022, 0.981), "cross": (0.55, 22.5, 4.2, 2.0, 1.0)}
@@ -13,14 +14,14 @@ def coefficients(spin_ratio, aero):
     cd0, a, b, la, lb = COEFFICIENTS[aero]
     if spin_ratio == 0:
         return cd0, 0.0
-    return cd0 + 1.0 / (a + b / spin_ratio ** 2.5) ** 0.4, 1.0 / (la + lb / spin_ratio)
+    return cd0 + 1.0 / (a + b / spin_ratio**2.5) ** 0.4, 1.0 / (la + lb / spin_ratio)
 
 
 def flight(x, y, vx, vy, omega, p, aero):
     """Integrate to the first return of the centre to y = radius; (x, vx, vy, t) there."""
     area = math.pi * p["radius"] ** 2
     c = p["rho"] * area / (2 * p["mass"])
-    sigma = 1.0 if omega < 0 else -1.0          # +1 backspin: lift up when moving forward
+    sigma = 1.0 if omega < 0 else -1.0  # +1 backspin: lift up when moving forward
 
     def rhs(t, z):
         _, _, u, w = z
@@ -28,10 +29,12 @@ def flight(x, y, vx, vy, omega, p, aero):
         cd, cl = coefficients(p["radius"] * abs(omega) / v, aero)
         return [u, w, -c * v * (cd * u + sigma * cl * w), c * v * (sigma * cl * u - cd * w) - p["g"]]
 
-    def ground(t, z):           # falling through y = radius (the second flight starts there, rising)
+    def ground(t, z):  # falling through y = radius (the second flight starts there, rising)
         return z[1] - p["radius"]
+
     ground.terminal, ground.direction = True, -1
     from scipy.integrate import solve_ivp
+
     sol = solve_ivp(rhs, (0.0, 20.0), [x, y, vx, vy], method="DOP853", rtol=1e-12, atol=1e-12, events=ground)
     z = sol.y_events[0][0]
     return float(z[0]), float(z[2]), float(z[3]), float(sol.t_events[0][0])

@@ -5,12 +5,13 @@ profiles hold: tables, sub-tables, and str/int/float/bool/list/inline-table valu
 and arrays included). tests/sim/test_sim_tomlwrite.py checks that tomllib reads every such
 document back unchanged, escapes and odd keys included.
 """
+
 import json
 import math
 import re
 
 _BARE_KEY = re.compile(r"[A-Za-z0-9_-]+")
-_CONTROL = re.compile(r"[\x00-\x08\x0a-\x1f\x7f]")     # not allowed in a TOML comment (tab is)
+_CONTROL = re.compile(r"[\x00-\x08\x0a-\x1f\x7f]")  # not allowed in a TOML comment (tab is)
 
 
 def _string(text):
@@ -19,11 +20,11 @@ def _string(text):
 
 
 def _key(key):
-    return key if _BARE_KEY.fullmatch(key) else _string(key)   # fullmatch: "$" would pass "a\n"
+    return key if _BARE_KEY.fullmatch(key) else _string(key)  # fullmatch: "$" would pass "a\n"
 
 
 def _value(value):
-    if hasattr(value, "tolist"):                       # numpy scalars and arrays
+    if hasattr(value, "tolist"):  # numpy scalars and arrays
         value = value.tolist()
     if isinstance(value, bool):
         return "true" if value else "false"

@@ -1,6 +1,7 @@
 """Uncertainty of a prediction: `minmax` (the essay's parameter extremes) or `mc` (Monte Carlo)."""
-from dataclasses import asdict, dataclass
+
 import itertools
+from dataclasses import asdict, dataclass
 
 import numpy as np
 
@@ -22,11 +23,11 @@ class Uncertainty:
     nominal_m: float
     min_m: float
     max_m: float
-    mean_m: float | None = None         # mc only
-    std_m: float | None = None          # mc only
-    ci95_m: tuple | None = None         # mc only: 2.5 % and 97.5 % quantiles
-    n: int = 0                          # predictions evaluated
-    varied: dict | None = None          # parameter -> +- used
+    mean_m: float | None = None  # mc only
+    std_m: float | None = None  # mc only
+    ci95_m: tuple | None = None  # mc only: 2.5 % and 97.5 % quantiles
+    n: int = 0  # predictions evaluated
+    varied: dict | None = None  # parameter -> +- used
 
     @property
     def half_range_m(self):
@@ -41,8 +42,9 @@ class Uncertainty:
         return doc
 
 
-def uncertainty(spin_hz, method="minmax", n=1000, seed=None, *, model=None, aero="stepanek",
-                profile=DEFAULT_PROFILE, **params):
+def uncertainty(
+    spin_hz, method="minmax", n=1000, seed=None, *, model=None, aero="stepanek", profile=DEFAULT_PROFILE, **params
+):
     """The distance's spread at `spin_hz` from the parameters' +- (the profile's, else the essay's).
 
     minmax: every corner of the +- box (2^k predictions for k uncertain parameters; the essay
@@ -61,11 +63,11 @@ def uncertainty(spin_hz, method="minmax", n=1000, seed=None, *, model=None, aero
         prof = load_profile("physics")
     values = P.resolve({} if law == "essay" else prof.params, params)
     spread = prof.plus_minus()
-    common = dict(spin_hz=float(spin_hz), method=method, model=law, profile=prof.name, nominal_m=nominal,
-                  varied=spread)
+    common = dict(spin_hz=float(spin_hz), method=method, model=law, profile=prof.name, nominal_m=nominal, varied=spread)
     if method == "minmax":
         if law == "essay":
             from spinrig.sim.essay import EXTREMES
+
             ends = [predict(spin_hz, **options, **{**params, **EXTREMES[end]}).distance_m for end in ("min", "max")]
             return Uncertainty(**{**common, "varied": None}, min_m=min(ends), max_m=max(ends), n=3)
         names = list(spread)
@@ -77,8 +79,15 @@ def uncertainty(spin_hz, method="minmax", n=1000, seed=None, *, model=None, aero
     d = predict_many(spin_hz, **options, **{**params, **samples}).distance_m
     d = d[np.isfinite(d)]
     low, high = np.quantile(d, [0.025, 0.975])
-    return Uncertainty(**common, min_m=float(d.min()), max_m=float(d.max()), mean_m=float(d.mean()),
-                       std_m=float(d.std(ddof=1)), ci95_m=(float(low), float(high)), n=len(d))
+    return Uncertainty(
+        **common,
+        min_m=float(d.min()),
+        max_m=float(d.max()),
+        mean_m=float(d.mean()),
+        std_m=float(d.std(ddof=1)),
+        ci95_m=(float(low), float(high)),
+        n=len(d),
+    )
 
 
 def _clip(name, value):

@@ -1,4 +1,5 @@
 """Shared pytest fixtures: paths of the built artefacts."""
+
 from pathlib import Path
 
 import pytest

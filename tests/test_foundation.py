@@ -1,4 +1,5 @@
 """The package layout and the built firmware image, as a newcomer gets them."""
+
 import subprocess
 import sys
 import time
@@ -17,8 +18,9 @@ def test_packages_map_to_top_level_directories():
 
 
 def test_rig_help_runs_as_a_process():
-    out = subprocess.run([sys.executable, "-m", "spinrig.host.cli", "--help"],
-                         capture_output=True, text=True, timeout=60)
+    out = subprocess.run(
+        [sys.executable, "-m", "spinrig.host.cli", "--help"], capture_output=True, text=True, timeout=60
+    )
     assert out.returncode == 0, out.stderr
     assert "Usage:" in out.stdout
 
@@ -26,7 +28,8 @@ def test_rig_help_runs_as_a_process():
 def test_firmware_boots_in_simavr_and_announces_itself_over_its_uart(firmware_elf):
     """The built image runs in the emulated Uno and its first frame is a BOOT event."""
     import serial
-    from spinrig.host.emulator import Emulator
+
+    from spinrig.host.emulator.harness import Emulator
     from spinrig.protocol import PROTOCOL_VERSION, SCHEMA_HASH, FrameDecoder
 
     decoder = FrameDecoder()
@@ -50,8 +53,10 @@ STATE = ROOT / ".provision"
 
 def _provision(*steps, **env):
     import os
-    return subprocess.run([str(PROVISION), *steps], capture_output=True, text=True, timeout=600,
-                          env={**os.environ, **env})
+
+    return subprocess.run(
+        [str(PROVISION), *steps], capture_output=True, text=True, timeout=600, env={**os.environ, **env}
+    )
 
 
 def test_provisioning_twice_skips_the_work_the_second_time():
@@ -65,7 +70,9 @@ def test_provisioning_twice_skips_the_work_the_second_time():
 
 def test_bogus_debian_package_fails_in_one_line_and_the_next_run_recovers():
     import os
+
     import pytest
+
     if os.geteuid() != 0:
         pytest.skip("apt provisioning needs root")
     bad = _provision("apt", EXTRA_APT="spinrig-no-such-package")
@@ -90,15 +97,29 @@ def test_bogus_python_package_fails_in_one_line_and_the_next_run_recovers():
 def test_plain_install_outside_the_repository_gives_a_working_rig(tmp_path):
     venv = tmp_path / "venv"
     subprocess.run([sys.executable, "-m", "venv", str(venv)], check=True, timeout=120)
-    pip = subprocess.run([str(venv / "bin" / "pip"), "install", "-q", "--disable-pip-version-check", str(ROOT)],
-                         capture_output=True, text=True, timeout=600, cwd=tmp_path)
+    pip = subprocess.run(
+        [str(venv / "bin" / "pip"), "install", "-q", "--disable-pip-version-check", str(ROOT)],
+        capture_output=True,
+        text=True,
+        timeout=600,
+        cwd=tmp_path,
+    )
     assert pip.returncode == 0, pip.stderr[-2000:]
-    imports = subprocess.run([str(venv / "bin" / "python"), "-c",
-                              "import spinrig.host, spinrig.protocol, spinrig.sim, sys; print(spinrig.sim.__file__)"],
-                             capture_output=True, text=True, timeout=60, cwd=tmp_path)
+    imports = subprocess.run(
+        [
+            str(venv / "bin" / "python"),
+            "-c",
+            "import spinrig.host, spinrig.protocol, spinrig.sim, sys; print(spinrig.sim.__file__)",
+        ],
+        capture_output=True,
+        text=True,
+        timeout=60,
+        cwd=tmp_path,
+    )
     assert imports.returncode == 0, imports.stderr
     assert str(venv) in imports.stdout and str(ROOT) not in imports.stdout
-    helped = subprocess.run([str(venv / "bin" / "rig"), "--help"], capture_output=True, text=True, timeout=60,
-                            cwd=tmp_path)
+    helped = subprocess.run(
+        [str(venv / "bin" / "rig"), "--help"], capture_output=True, text=True, timeout=60, cwd=tmp_path
+    )
     assert helped.returncode == 0, helped.stderr
     assert "Commands:" in helped.stdout

@@ -137,11 +137,11 @@ uint8_t counters(const int32_t *, uint32_t, int32_t *reply) {
 
 // Indexed by PROTO_REQ_*; in flash, like the spec's tables.
 const Handler HANDLERS[PROTO_REQ_COUNT] PROTO_PGM = {
-    hello, ping, spin, motor, stop, clear, status, arm, fire,
-    cfg_get, cfg_set, cfg_list, cfg_save, cfg_reset, tel_rate, counters,
+    hello, ping,    spin,    motor,    stop,     clear,     status,   arm,
+    fire,  cfg_get, cfg_set, cfg_list, cfg_save, cfg_reset, tel_rate, counters,
 };
-static_assert(PROTO_REQ_HELLO == 0 && PROTO_REQ_SPIN == 2 && PROTO_REQ_FIRE == 8 &&
-              PROTO_REQ_CFG_GET == 9 && PROTO_REQ_COUNTERS == 15 && PROTO_REQ_COUNT == 16,
+static_assert(PROTO_REQ_HELLO == 0 && PROTO_REQ_SPIN == 2 && PROTO_REQ_FIRE == 8 && PROTO_REQ_CFG_GET == 9 &&
+                  PROTO_REQ_COUNTERS == 15 && PROTO_REQ_COUNT == 16,
               "HANDLERS is out of step with the spec's request table");
 
 // Arguments whose range the generic table check must not judge: config keys answer

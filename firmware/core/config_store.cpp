@@ -43,7 +43,9 @@ int16_t index_of(int32_t id) {
 static_assert(CFG_COUNT == PROTO_CFG_COUNT, "config table and CfgIndex disagree");
 static_assert(ConfigStore::IMAGE_BYTES <= 255, "save_pos_ is 8 bits");
 
-uint8_t ConfigStore::id_at(uint8_t index) { return row(index).id; }
+uint8_t ConfigStore::id_at(uint8_t index) {
+  return row(index).id;
+}
 
 bool ConfigStore::valid(uint8_t index, int32_t value) {
   Row r = row(index);
@@ -75,10 +77,14 @@ uint8_t ConfigStore::set_by_id(int32_t id, int32_t value) {
 
 uint8_t ConfigStore::image_byte(uint16_t i) const {
   switch (i) {
-    case 0: return RIG_EE_MAGIC_0;
-    case 1: return RIG_EE_MAGIC_1;
-    case 2: return PROTO_CONFIG_VERSION;
-    case 3: return CFG_COUNT;
+    case 0:
+      return RIG_EE_MAGIC_0;
+    case 1:
+      return RIG_EE_MAGIC_1;
+    case 2:
+      return PROTO_CONFIG_VERSION;
+    case 3:
+      return CFG_COUNT;
   }
   if (i < IMAGE_BYTES - 2) {
     uint16_t v = values_[(i - 4) / 2];
@@ -146,7 +152,8 @@ uint16_t ConfigStore::count_boot() {
   uint16_t inverse = (uint16_t)~count;
   const uint8_t out[4] = {(uint8_t)count, (uint8_t)(count >> 8), (uint8_t)inverse, (uint8_t)(inverse >> 8)};
   for (uint8_t i = 0; i < 4; i++) {
-    while (hal_eeprom_busy()) {}
+    while (hal_eeprom_busy()) {
+    }
     if (raw[i] != out[i]) hal_eeprom_write(RIG_EE_BOOT_COUNT + i, out[i]);
   }
   return count;

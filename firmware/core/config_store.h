@@ -19,7 +19,7 @@ class ConfigStore {
   // EEPROM image: 'S' 'R' config_version key_count, key_count × uint16 LE, CRC-16 LE over the rest.
   static const uint16_t IMAGE_BYTES = 4 + 2 * CFG_COUNT + 2;
 
-  uint8_t load();             // from EEPROM; returns and keeps a PROTO_CFGSTAT_* code
+  uint8_t load();  // from EEPROM; returns and keeps a PROTO_CFGSTAT_* code
   uint8_t status() const { return status_; }
   uint8_t reset_to_defaults();  // returns the number of keys
 

@@ -20,7 +20,9 @@ void core_init(uint8_t reset_cause, uint32_t now_ms) {
   rig.start(now_ms);
 }
 
-void core_rx_byte(uint8_t byte, uint32_t now_ms, uint32_t now_us) { link_rx_byte(byte, now_ms, now_us); }
+void core_rx_byte(uint8_t byte, uint32_t now_ms, uint32_t now_us) {
+  link_rx_byte(byte, now_ms, now_us);
+}
 
 void core_tick(uint32_t now_ms, uint32_t now_us, const EncoderSnapshot snaps[RIG_MOTORS]) {
   rig.tick(now_ms, now_us, snaps);

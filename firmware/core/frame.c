@@ -33,7 +33,9 @@ void frame_rx_init(frame_rx_t *rx) {
   memset(rx, 0, sizeof *rx);
 }
 
-static uint8_t is_digit(char c) { return c >= '0' && c <= '9'; }
+static uint8_t is_digit(char c) {
+  return c >= '0' && c <= '9';
+}
 
 static int8_t hex_value(char c) {
   if (is_digit(c)) return (int8_t)(c - '0');
@@ -54,7 +56,7 @@ static uint8_t parse_int32(const char *s, uint8_t n, int32_t *out) {
     if (v > 214748364UL || (v == 214748364UL && d > 7 + neg)) return 0;
     v = v * 10 + d;
   }
-  *out = neg ? (int32_t)-(int32_t)(v - 1) - 1 : (int32_t)v;  // -(2^31) without overflow
+  *out = neg ? (int32_t) - (int32_t)(v - 1) - 1 : (int32_t)v;  // -(2^31) without overflow
   return 1;
 }
 
@@ -95,7 +97,8 @@ static uint8_t valid_name(const char *s, uint8_t n) {
 
 // Replies travel device -> host only, but the grammar is the same in both directions.
 static uint8_t is_reply_name(const char *s, uint8_t n) {
-  return n == 3 && ((s[0] == 'A' && s[1] == 'C' && s[2] == 'K') || (s[0] == 'N' && s[1] == 'A' && s[2] == 'K'));
+  return n == 3 &&
+         ((s[0] == 'A' && s[1] == 'C' && s[2] == 'K') || (s[0] == 'N' && s[1] == 'A' && s[2] == 'K'));
 }
 
 // Parses "<seq>,<NAME>[,<REQUEST|?>]{,<int>}" into out; returns 0 (grammar ok), or a PROTO_ERR_* code.
@@ -130,10 +133,13 @@ static uint8_t parse_body(const char *s, uint8_t n, frame_request_t *out) {
 }
 
 NOINLINE static frame_result_t reject(frame_rx_t *rx, uint8_t code, frame_request_t *out, uint8_t *err_code,
-                             int16_t *err_seq) {
-  if (code == PROTO_ERR_BAD_CRC) rx->crc_errors++;
-  else if (code == PROTO_ERR_FRAME_TOO_LONG) rx->overruns++;
-  else rx->bad_frames++;
+                                      int16_t *err_seq) {
+  if (code == PROTO_ERR_BAD_CRC)
+    rx->crc_errors++;
+  else if (code == PROTO_ERR_FRAME_TOO_LONG)
+    rx->overruns++;
+  else
+    rx->bad_frames++;
   if (code != PROTO_ERR_BAD_ARGUMENT) out->msg = PROTO_REQ_NONE;
   out->seq = leading_seq(rx->buf, rx->len);
   *err_code = code;
@@ -141,13 +147,13 @@ NOINLINE static frame_result_t reject(frame_rx_t *rx, uint8_t code, frame_reques
   return FRAME_ERROR;
 }
 
-static frame_result_t end_of_line(frame_rx_t *rx, frame_request_t *out, uint8_t *err_code,
-                                  int16_t *err_seq) {
+static frame_result_t end_of_line(frame_rx_t *rx, frame_request_t *out, uint8_t *err_code, int16_t *err_seq) {
   uint8_t n = rx->len;
   if (n > 0 && rx->buf[n - 1] == '\r') n--;
   rx->len = n;  // leading_seq in reject() must not see the '\r'
   if (n > BODY_MAX) return reject(rx, PROTO_ERR_FRAME_TOO_LONG, out, err_code, err_seq);
-  if (n < CRC_SUFFIX || rx->buf[n - CRC_SUFFIX] != '*') return reject(rx, PROTO_ERR_BAD_FRAME, out, err_code, err_seq);
+  if (n < CRC_SUFFIX || rx->buf[n - CRC_SUFFIX] != '*')
+    return reject(rx, PROTO_ERR_BAD_FRAME, out, err_code, err_seq);
   uint16_t given = 0;
   for (uint8_t i = (uint8_t)(n - 4); i < n; i++) {
     int8_t h = hex_value(rx->buf[i]);
@@ -163,8 +169,8 @@ static frame_result_t end_of_line(frame_rx_t *rx, frame_request_t *out, uint8_t 
   return FRAME_REQUEST;
 }
 
-frame_result_t frame_rx_byte(frame_rx_t *rx, uint8_t byte, frame_request_t *out,
-                             uint8_t *err_code, int16_t *err_seq) {
+frame_result_t frame_rx_byte(frame_rx_t *rx, uint8_t byte, frame_request_t *out, uint8_t *err_code,
+                             int16_t *err_seq) {
   if (byte == PROTO_ESTOP_BYTE) return FRAME_ESTOP;  // never part of a line; assembly goes on
   if (rx->discarding) {
     if (byte == '\n') rx->discarding = 0;
@@ -213,8 +219,10 @@ typedef struct {
 } writer_t;
 
 static void put(writer_t *w, char c) {
-  if (w->len < w->cap) w->out[w->len++] = c;
-  else w->ok = 0;
+  if (w->len < w->cap)
+    w->out[w->len++] = c;
+  else
+    w->ok = 0;
 }
 
 // A NUL-terminated name of at most PROTO_NAME_MAX characters, in flash or in RAM.
@@ -278,8 +286,8 @@ size_t frame_format(char *out, size_t cap, uint8_t seq, const char *name, const 
   return format(out, cap, seq, name, 0, extra_name, 0, fields, nfields);
 }
 
-size_t frame_format_ack(char *out, size_t cap, uint8_t seq, uint8_t req,
-                        const int32_t *fields, uint8_t nfields) {
+size_t frame_format_ack(char *out, size_t cap, uint8_t seq, uint8_t req, const int32_t *fields,
+                        uint8_t nfields) {
   if (req >= PROTO_REQ_COUNT || nfields != proto_req_nreply(req)) return refuse(out, cap);
   return format(out, cap, seq, ACK_NAME, 1, proto_requests[req].name, 1, fields, nfields);
 }
@@ -287,11 +295,12 @@ size_t frame_format_ack(char *out, size_t cap, uint8_t seq, uint8_t req,
 size_t frame_format_nak(char *out, size_t cap, uint8_t seq, uint8_t req, uint8_t code) {
   int32_t field = code;
   if (req >= PROTO_REQ_COUNT && req != PROTO_REQ_NONE) return refuse(out, cap);
-  return format(out, cap, seq, NAK_NAME, 1, req == PROTO_REQ_NONE ? NO_NAME : proto_requests[req].name, 1, &field, 1);
+  return format(out, cap, seq, NAK_NAME, 1, req == PROTO_REQ_NONE ? NO_NAME : proto_requests[req].name, 1,
+                &field, 1);
 }
 
-size_t frame_format_event(char *out, size_t cap, uint8_t seq, uint8_t evt,
-                          const int32_t *fields, uint8_t nfields) {
+size_t frame_format_event(char *out, size_t cap, uint8_t seq, uint8_t evt, const int32_t *fields,
+                          uint8_t nfields) {
   if (evt >= PROTO_EVT_COUNT || nfields != proto_evt_nfields(evt)) return refuse(out, cap);
   return format(out, cap, seq, proto_events[evt].name, 1, 0, 0, fields, nfields);
 }

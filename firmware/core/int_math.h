@@ -4,7 +4,11 @@
 
 #include <stdint.h>
 
-static inline int32_t magnitude(int32_t v) { return v < 0 ? -v : v; }
-static inline int32_t negate_if(bool negate, int32_t v) { return negate ? -v : v; }
+static inline int32_t magnitude(int32_t v) {
+  return v < 0 ? -v : v;
+}
+static inline int32_t negate_if(bool negate, int32_t v) {
+  return negate ? -v : v;
+}
 
 #endif

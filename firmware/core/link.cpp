@@ -49,7 +49,8 @@ uint32_t naks;
 
 void send(const char *line, uint8_t len) {
   if (!len) return;
-  while (hal_tx_room() < len) {}
+  while (hal_tx_room() < len) {
+  }
   hal_tx_write(line, len);
 }
 
@@ -181,6 +182,12 @@ void link_send_boot(void) {
   send_event(PROTO_EVT_BOOT, fields, PROTO_REC_HELLO_NFIELDS);
 }
 
-void link_set_tel_period(uint16_t ms) { tel_period_ms = ms; }
-const frame_rx_t *link_rx_counters(void) { return &rx; }
-uint32_t link_naks(void) { return naks; }
+void link_set_tel_period(uint16_t ms) {
+  tel_period_ms = ms;
+}
+const frame_rx_t *link_rx_counters(void) {
+  return &rx;
+}
+uint32_t link_naks(void) {
+  return naks;
+}

@@ -15,9 +15,12 @@
 #include "hal.h"
 #include "int_math.h"
 
-static_assert(CFG_FF_SLOPE_A_FWD == CFG_FF_OFFSET_A_FWD + 1 && CFG_FF_OFFSET_A_REV == CFG_FF_OFFSET_A_FWD + 2 &&
-              CFG_FF_SLOPE_A_REV == CFG_FF_OFFSET_A_FWD + 3 && CFG_FF_OFFSET_B_FWD == CFG_FF_OFFSET_A_FWD + 4 &&
-              CFG_FF_SLOPE_B_REV == CFG_FF_OFFSET_B_FWD + 3, "feed-forward keys: A fwd, A rev, B fwd, B rev");
+static_assert(CFG_FF_SLOPE_A_FWD == CFG_FF_OFFSET_A_FWD + 1 &&
+                  CFG_FF_OFFSET_A_REV == CFG_FF_OFFSET_A_FWD + 2 &&
+                  CFG_FF_SLOPE_A_REV == CFG_FF_OFFSET_A_FWD + 3 &&
+                  CFG_FF_OFFSET_B_FWD == CFG_FF_OFFSET_A_FWD + 4 &&
+                  CFG_FF_SLOPE_B_REV == CFG_FF_OFFSET_B_FWD + 3,
+              "feed-forward keys: A fwd, A rev, B fwd, B rev");
 
 static_assert(RIG_TICK_MS * RIG_TICK_HZ == 1000, "the tick is a whole number of milliseconds");
 
@@ -93,14 +96,18 @@ uint8_t MotorChannel::check_faults(uint32_t speed_before) {
   int32_t duty = slew_.output();
   int32_t duty_mag = magnitude(duty);
   uint32_t speed = (uint32_t)magnitude(speed_mhz_);
-  if (duty_mag < ff_.offset_ppm(reverse_) + RIG_DRIVEN_MARGIN_PPM || estimator_.fresh()) quiet_ticks_ = 0;
-  else if (quiet_ticks_++ == 0) loss_speed_mhz_ = speed_before;
+  if (duty_mag < ff_.offset_ppm(reverse_) + RIG_DRIVEN_MARGIN_PPM || estimator_.fresh())
+    quiet_ticks_ = 0;
+  else if (quiet_ticks_++ == 0)
+    loss_speed_mhz_ = speed_before;
   slow_ticks_ = (duty_mag >= RIG_STALL_DUTY_PPM && speed < (uint32_t)RIG_MOVING_MHZ) ? slow_ticks_ + 1 : 0;
   over_ticks_ = speed > max_mhz_ ? over_ticks_ + 1 : 0;
 
   uint8_t found = 0;
-  if (quiet_ticks_ >= stall_ticks_) found = loss_speed_mhz_ >= (uint32_t)RIG_MOVING_MHZ ? FAULT_ENCODER : FAULT_STALL;
-  else if (slow_ticks_ >= stall_ticks_) found = FAULT_STALL;
+  if (quiet_ticks_ >= stall_ticks_)
+    found = loss_speed_mhz_ >= (uint32_t)RIG_MOVING_MHZ ? FAULT_ENCODER : FAULT_STALL;
+  else if (slow_ticks_ >= stall_ticks_)
+    found = FAULT_STALL;
   if (found) fault_value_ = duty / 1000;
   if (over_ticks_ >= RIG_OVERSPEED_TICKS) {
     found |= FAULT_OVERSPEED;

@@ -55,16 +55,16 @@ class MotorChannel {
   int32_t slew_step_ppm_;
   uint32_t max_mhz_;
   uint16_t stall_ticks_;
-  uint16_t quiet_ticks_;      // driven ticks since the last encoder edge
-  uint16_t slow_ticks_;       // ticks at high duty with the shaft near standstill
-  uint32_t loss_speed_mhz_;   // speed when the current run of quiet ticks began
+  uint16_t quiet_ticks_;     // driven ticks since the last encoder edge
+  uint16_t slow_ticks_;      // ticks at high duty with the shaft near standstill
+  uint32_t loss_speed_mhz_;  // speed when the current run of quiet ticks began
   int32_t speed_mhz_;
-  int32_t target_mhz_;        // last SPEED goal: a sign change restarts the integrator
+  int32_t target_mhz_;  // last SPEED goal: a sign change restarts the integrator
   int32_t fault_value_;
   uint8_t motor_;
   uint8_t closed_loop_;
   uint8_t over_ticks_;
-  bool reverse_;              // the direction last driven
+  bool reverse_;  // the direction last driven
 };
 
 #endif

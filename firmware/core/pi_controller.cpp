@@ -24,10 +24,13 @@
 
 static const int32_t INTEGRAL_MAX = RIG_DUTY_FULL * RIG_TICK_HZ;
 static const int64_t ERROR_MAX = PROTO_CFG_MAX_MHZ_MAX + RIG_SPEED_MAX_MHZ, INT32_TOP = 0x7FFFFFFFL;
-static_assert(PROTO_CFG_KI_MAX * ERROR_MAX + INTEGRAL_MAX <= INT32_TOP && PROTO_CFG_KP_MAX * ERROR_MAX <= INT32_TOP,
+static_assert(PROTO_CFG_KI_MAX * ERROR_MAX + INTEGRAL_MAX <= INT32_TOP &&
+                  PROTO_CFG_KP_MAX * ERROR_MAX <= INT32_TOP,
               "the PI's products must fit 32 bits");
 
-int32_t PiController::integral_ppm() const { return integral_ / RIG_TICK_HZ; }
+int32_t PiController::integral_ppm() const {
+  return integral_ / RIG_TICK_HZ;
+}
 
 int32_t PiController::operator()(int32_t target_mhz, int32_t speed_mhz, int32_t ff_ppm, int32_t lo,
                                  int32_t hi, int8_t cut) {

@@ -9,7 +9,10 @@ class PiController {
   // Config units: kp permille/Hz, ki permille/(Hz·s), setpoint weight b in permille.
   uint16_t kp, ki, b_pm;
 
-  void reset() { integral_ = 0; pinned_ = 0; }
+  void reset() {
+    integral_ = 0;
+    pinned_ = 0;
+  }
 
   // One tick at RIG_TICK_HZ: duty (ppm) = ff + P + I, clamped to [lo, hi]. cut = the sign of
   // the change the stage downstream (slew limit) refused last tick, or 0; no windup against it.

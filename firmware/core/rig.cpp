@@ -18,13 +18,15 @@
 // One fault bit per motor: the B bit is the A bit shifted by one, so a channel's findings (in
 // A bits, MotorChannel::Fault) become motor B's with one shift.
 static_assert(PROTO_FAULT_ENCODER_B == PROTO_FAULT_ENCODER_A << 1 &&
-              PROTO_FAULT_STALL_B == PROTO_FAULT_STALL_A << 1 &&
-              PROTO_FAULT_OVERSPEED_B == PROTO_FAULT_OVERSPEED_A << 1, "fault bit layout");
+                  PROTO_FAULT_STALL_B == PROTO_FAULT_STALL_A << 1 &&
+                  PROTO_FAULT_OVERSPEED_B == PROTO_FAULT_OVERSPEED_A << 1,
+              "fault bit layout");
 static_assert(RIG_MOTOR_A == 0 && RIG_MOTOR_B == 1 && RIG_MOTORS == 2, "motors A and B");
 // Per-motor fields on the wire: B's right after A's.
 static_assert(PROTO_EVT_SHOT_MEAS_B_MHZ == PROTO_EVT_SHOT_MEAS_A_MHZ + 1 &&
-              PROTO_REC_STATUS_MEAS_B_MHZ == PROTO_REC_STATUS_MEAS_A_MHZ + 1 &&
-              PROTO_REC_STATUS_DUTY_B_PM == PROTO_REC_STATUS_DUTY_A_PM + 1, "A, B field order");
+                  PROTO_REC_STATUS_MEAS_B_MHZ == PROTO_REC_STATUS_MEAS_A_MHZ + 1 &&
+                  PROTO_REC_STATUS_DUTY_B_PM == PROTO_REC_STATUS_DUTY_A_PM + 1,
+              "A, B field order");
 
 static uint8_t motor_fault_bits(uint8_t found, uint8_t motor) {
   return motor == RIG_MOTOR_A ? found : (uint8_t)(found << 1);
@@ -38,7 +40,9 @@ void Rig::init() {
   configure();
 }
 
-void Rig::start(uint32_t now_ms) { enter(PROTO_STATE_IDLE, PROTO_REASON_BOOT, now_ms); }
+void Rig::start(uint32_t now_ms) {
+  enter(PROTO_STATE_IDLE, PROTO_REASON_BOOT, now_ms);
+}
 
 void Rig::configure() {
   for (uint8_t m = 0; m < RIG_MOTORS; m++) {
@@ -55,7 +59,9 @@ bool Rig::inverted(uint8_t motor) const {
   return config.get(motor == RIG_MOTOR_A ? CFG_INVERT_A : CFG_INVERT_B) != 0;
 }
 
-int32_t Rig::spin_frame_mhz(uint8_t motor) const { return negate_if(inverted(motor), motor_[motor].speed_mhz()); }
+int32_t Rig::spin_frame_mhz(uint8_t motor) const {
+  return negate_if(inverted(motor), motor_[motor].speed_mhz());
+}
 
 int32_t Rig::worst_error_mhz() const {
   int32_t worst = 0;
@@ -75,16 +81,19 @@ bool Rig::in_tolerance() const {
 
 bool Rig::driving() const {
   switch (state_) {
-    case PROTO_STATE_SPINUP: case PROTO_STATE_READY: case PROTO_STATE_ARMED:
-    case PROTO_STATE_FIRE: case PROTO_STATE_MANUAL:
+    case PROTO_STATE_SPINUP:
+    case PROTO_STATE_READY:
+    case PROTO_STATE_ARMED:
+    case PROTO_STATE_FIRE:
+    case PROTO_STATE_MANUAL:
       return true;
   }
   return motor_[RIG_MOTOR_A].duty_ppm() != 0 || motor_[RIG_MOTOR_B].duty_ppm() != 0;
 }
 
 bool Rig::at_rest() const {
-  bool resting = state_ == PROTO_STATE_IDLE || state_ == PROTO_STATE_FAULT ||
-                 state_ == PROTO_STATE_ESTOP || state_ == PROTO_STATE_BOOT;
+  bool resting = state_ == PROTO_STATE_IDLE || state_ == PROTO_STATE_FAULT || state_ == PROTO_STATE_ESTOP ||
+                 state_ == PROTO_STATE_BOOT;
   return resting && !driving() && !valve_open_;
 }
 
@@ -196,7 +205,9 @@ void Rig::renew_lease(uint32_t now_us) {
 void Rig::tick(uint32_t now_ms, uint32_t now_us, const EncoderSnapshot snaps[RIG_MOTORS]) {
   MotorChannel::Mode mode = MotorChannel::SPEED;
   switch (state_) {
-    case PROTO_STATE_BOOT: case PROTO_STATE_FAULT: case PROTO_STATE_ESTOP:
+    case PROTO_STATE_BOOT:
+    case PROTO_STATE_FAULT:
+    case PROTO_STATE_ESTOP:
       mode = MotorChannel::OFF;
       break;
     case PROTO_STATE_IDLE:
@@ -217,8 +228,10 @@ void Rig::tick(uint32_t now_ms, uint32_t now_us, const EncoderSnapshot snaps[RIG
     if (!bits) value = motor_[m].fault_value();
     bits |= motor_fault_bits(found, m);
   }
-  if (bits) latch(bits, culprit, value, now_ms);
-  else supervise(now_ms);
+  if (bits)
+    latch(bits, culprit, value, now_ms);
+  else
+    supervise(now_ms);
 }
 
 void Rig::supervise(uint32_t now_ms) {
@@ -242,7 +255,8 @@ void Rig::supervise(uint32_t now_ms) {
       drift_ticks_ = (closed && !in_tol_) ? drift_ticks_ + 1 : 0;
       if (drift_ticks_ >= RIG_DRIFT_TICKS) {
         enter(PROTO_STATE_SPINUP, PROTO_REASON_DRIFT, now_ms);
-      } else if (state_ == PROTO_STATE_ARMED && now_ms - state_since_ms_ >= (uint32_t)config.get(CFG_ARM_MS)) {
+      } else if (state_ == PROTO_STATE_ARMED &&
+                 now_ms - state_since_ms_ >= (uint32_t)config.get(CFG_ARM_MS)) {
         enter(PROTO_STATE_READY, PROTO_REASON_ARM_EXPIRED, now_ms);
       }
       break;

@@ -25,8 +25,8 @@ class Rig {
   void clear(uint32_t now_ms, int32_t *was, int32_t *faults);
   uint8_t arm(uint32_t now_ms);
   uint8_t fire(uint32_t now_ms, int32_t *shot, int32_t *valve_ms);
-  void estop(uint32_t now_ms);         // the E-stop byte: acts before returning
-  void renew_lease(uint32_t now_us);   // any accepted frame, stamped once its last byte was read
+  void estop(uint32_t now_ms);        // the E-stop byte: acts before returning
+  void renew_lease(uint32_t now_us);  // any accepted frame, stamped once its last byte was read
 
   void tick(uint32_t now_ms, uint32_t now_us, const EncoderSnapshot snaps[RIG_MOTORS]);
   void poll(uint32_t now_ms, uint32_t now_us);  // every main-loop pass: lease, valve pulse end
@@ -43,7 +43,7 @@ class Rig {
  private:
   bool driving() const;
   bool in_tolerance() const;
-  bool inverted(uint8_t motor) const;        // own frame = −spin frame (invert_a / invert_b)
+  bool inverted(uint8_t motor) const;  // own frame = −spin frame (invert_a / invert_b)
   int32_t spin_frame_mhz(uint8_t motor) const;
   int32_t worst_error_mhz() const;
   void enter(uint8_t state, uint8_t reason, uint32_t now_ms);
@@ -57,7 +57,7 @@ class Rig {
   int32_t spin_mhz_;
   uint32_t state_since_ms_;
   uint32_t tol_since_ms_;
-  uint32_t fired_ms_;          // when the valve last opened
+  uint32_t fired_ms_;  // when the valve last opened
   uint32_t lease_renewed_us_;
   uint32_t lease_us_;
   uint32_t lease_expiries_;

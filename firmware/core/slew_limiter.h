@@ -7,7 +7,10 @@
 
 class SlewLimiter {
  public:
-  void reset() { out_ = 0; cut_ = 0; }
+  void reset() {
+    out_ = 0;
+    cut_ = 0;
+  }
 
   // Moves towards goal_ppm by at most step_ppm; returns the new output.
   int32_t operator()(int32_t goal_ppm, int32_t step_ppm);

@@ -27,7 +27,7 @@ class SpeedEstimator {
   uint32_t fastest_us_per_edge_;  // n edges within n times this read as RIG_SPEED_MAX_MHZ
   uint32_t ref_us_;               // the reference edge: the newest edge of an earlier period
   uint16_t ref_edges_;
-  uint8_t primed_;                // ref_edges_ holds a real count (edges before reset() don't count)
+  uint8_t primed_;  // ref_edges_ holds a real count (edges before reset() don't count)
   uint8_t have_ref_;
   uint8_t fresh_;
   uint32_t speed_mhz_;

@@ -10,73 +10,64 @@
 
 #include "rig.h"
 
-int eeprom_peek(rig_t *rig, unsigned addr, uint8_t *out, unsigned n)
-{
-	if (addr + n > RIG_EEPROM_SIZE || n == 0)
-		return -1;
-	avr_eeprom_desc_t d = {.ee = out, .offset = (uint16_t)addr, .size = n};
-	avr_ioctl(rig->avr, AVR_IOCTL_EEPROM_GET, &d);
-	return 0;
+int eeprom_peek(rig_t *rig, unsigned addr, uint8_t *out, unsigned n) {
+  if (addr + n > RIG_EEPROM_SIZE || n == 0) return -1;
+  avr_eeprom_desc_t d = {.ee = out, .offset = (uint16_t)addr, .size = n};
+  avr_ioctl(rig->avr, AVR_IOCTL_EEPROM_GET, &d);
+  return 0;
 }
 
-int eeprom_poke(rig_t *rig, unsigned addr, const uint8_t *data, unsigned n)
-{
-	if (addr + n > RIG_EEPROM_SIZE || n == 0)
-		return -1;
-	avr_eeprom_desc_t d = {.ee = (uint8_t *)data, .offset = (uint16_t)addr, .size = n};
-	avr_ioctl(rig->avr, AVR_IOCTL_EEPROM_SET, &d);
-	return 0;
+int eeprom_poke(rig_t *rig, unsigned addr, const uint8_t *data, unsigned n) {
+  if (addr + n > RIG_EEPROM_SIZE || n == 0) return -1;
+  avr_eeprom_desc_t d = {.ee = (uint8_t *)data, .offset = (uint16_t)addr, .size = n};
+  avr_ioctl(rig->avr, AVR_IOCTL_EEPROM_SET, &d);
+  return 0;
 }
 
 /* Missing file: a blank chip (all 0xFF), whatever the ELF's .eeprom section says (a bootloader
  * upload does not program the EEPROM either). A shorter file fills the start. */
-int eeprom_load(rig_t *rig, char *err, size_t errlen)
-{
-	uint8_t image[RIG_EEPROM_SIZE];
-	memset(image, 0xFF, sizeof image);
-	if (rig->opt.eeprom) {
-		FILE *f = fopen(rig->opt.eeprom, "rb");
-		if (f) {
-			size_t n = fread(image, 1, sizeof image, f);
-			int extra = fgetc(f) != EOF;
-			fclose(f);
-			if (extra) {
-				snprintf(err, errlen, "--eeprom %s: larger than the %u bytes of the %s",
-						rig->opt.eeprom, RIG_EEPROM_SIZE, RIG_MCU);
-				return -1;
-			}
-			(void)n;
-		} else if (errno != ENOENT) {
-			snprintf(err, errlen, "--eeprom %s: %s", rig->opt.eeprom, strerror(errno));
-			return -1;
-		}
-	}
-	eeprom_poke(rig, 0, image, sizeof image);
-	return 0;
+int eeprom_load(rig_t *rig, char *err, size_t errlen) {
+  uint8_t image[RIG_EEPROM_SIZE];
+  memset(image, 0xFF, sizeof image);
+  if (rig->opt.eeprom) {
+    FILE *f = fopen(rig->opt.eeprom, "rb");
+    if (f) {
+      size_t n = fread(image, 1, sizeof image, f);
+      int extra = fgetc(f) != EOF;
+      fclose(f);
+      if (extra) {
+        snprintf(err, errlen, "--eeprom %s: larger than the %u bytes of the %s", rig->opt.eeprom,
+                 RIG_EEPROM_SIZE, RIG_MCU);
+        return -1;
+      }
+      (void)n;
+    } else if (errno != ENOENT) {
+      snprintf(err, errlen, "--eeprom %s: %s", rig->opt.eeprom, strerror(errno));
+      return -1;
+    }
+  }
+  eeprom_poke(rig, 0, image, sizeof image);
+  return 0;
 }
 
-int eeprom_save(rig_t *rig)
-{
-	if (!rig->opt.eeprom)
-		return 0;
-	uint8_t image[RIG_EEPROM_SIZE];
-	eeprom_peek(rig, 0, image, sizeof image);
-	char tmp[4096];
-	snprintf(tmp, sizeof tmp, "%s.tmp.%ld", rig->opt.eeprom, (long)getpid());
-	FILE *f = fopen(tmp, "wb");
-	if (!f || fwrite(image, 1, sizeof image, f) != sizeof image || fflush(f) != 0
-			|| fsync(fileno(f)) != 0) {
-		fprintf(stderr, "rig-emulator: cannot write %s: %s\n", tmp, strerror(errno));
-		if (f)
-			fclose(f);
-		unlink(tmp);
-		return -1;
-	}
-	fclose(f);
-	if (rename(tmp, rig->opt.eeprom) != 0) {
-		fprintf(stderr, "rig-emulator: cannot replace %s: %s\n", rig->opt.eeprom, strerror(errno));
-		unlink(tmp);
-		return -1;
-	}
-	return 0;
+int eeprom_save(rig_t *rig) {
+  if (!rig->opt.eeprom) return 0;
+  uint8_t image[RIG_EEPROM_SIZE];
+  eeprom_peek(rig, 0, image, sizeof image);
+  char tmp[4096];
+  snprintf(tmp, sizeof tmp, "%s.tmp.%ld", rig->opt.eeprom, (long)getpid());
+  FILE *f = fopen(tmp, "wb");
+  if (!f || fwrite(image, 1, sizeof image, f) != sizeof image || fflush(f) != 0 || fsync(fileno(f)) != 0) {
+    fprintf(stderr, "rig-emulator: cannot write %s: %s\n", tmp, strerror(errno));
+    if (f) fclose(f);
+    unlink(tmp);
+    return -1;
+  }
+  fclose(f);
+  if (rename(tmp, rig->opt.eeprom) != 0) {
+    fprintf(stderr, "rig-emulator: cannot replace %s: %s\n", rig->opt.eeprom, strerror(errno));
+    unlink(tmp);
+    return -1;
+  }
+  return 0;
 }

@@ -5,23 +5,23 @@
 typedef enum { BRIDGE_COAST = 0, BRIDGE_FWD, BRIDGE_REV, BRIDGE_BRAKE } bridge_state_t;
 
 typedef struct {
-	double no_load_hz;   /* steady speed at full drive */
-	double tau_s;        /* time constant while driven */
-	double deadband;     /* drive fraction below which the shaft does not turn */
-	double coast_tau_s;  /* time constant with the bridge open */
-	double brake_tau_s;  /* time constant with the motor shorted */
+  double no_load_hz;  /* steady speed at full drive */
+  double tau_s;       /* time constant while driven */
+  double deadband;    /* drive fraction below which the shaft does not turn */
+  double coast_tau_s; /* time constant with the bridge open */
+  double brake_tau_s; /* time constant with the motor shorted */
 } motor_params_t;
 
 typedef struct {
-	motor_params_t p;
-	/* inputs, piecewise constant between two motor_plant_advance() calls */
-	double en_duty;          /* 0..1, fraction of time ENx is high */
-	int in_a, in_b;          /* IN1/IN2 (or IN3/IN4) levels */
-	double supply;           /* 0..1: supply sag factor on the drive voltage */
-	int stalled;             /* shaft locked */
-	/* state */
-	double hz;               /* shaft speed, own frame (revolutions per second) */
-	double turns;            /* shaft angle, revolutions (signed, accumulated) */
+  motor_params_t p;
+  /* inputs, piecewise constant between two motor_plant_advance() calls */
+  double en_duty; /* 0..1, fraction of time ENx is high */
+  int in_a, in_b; /* IN1/IN2 (or IN3/IN4) levels */
+  double supply;  /* 0..1: supply sag factor on the drive voltage */
+  int stalled;    /* shaft locked */
+  /* state */
+  double hz;    /* shaft speed, own frame (revolutions per second) */
+  double turns; /* shaft angle, revolutions (signed, accumulated) */
 } motor_plant_t;
 
 bridge_state_t motor_bridge_state(const motor_plant_t *m);

@@ -15,6 +15,6 @@ void encoders_snapshot(EncoderSnapshot snaps[2]);
 void control_timer_init(void);
 uint8_t control_timer_take(void);  // ticks since the last call (more than 1 = overrun, counted)
 void uart_init(uint32_t baud);
-int16_t uart_read(void);           // next received byte, or -1
+int16_t uart_read(void);  // next received byte, or -1
 
 #endif

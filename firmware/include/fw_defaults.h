@@ -13,12 +13,12 @@
 #define RIG_MOTOR_B 1
 
 // ---- control loop
-#define RIG_TICK_HZ 250               // control rate; the Uno's Timer2 divides 16 MHz / 256 / 250
+#define RIG_TICK_HZ 250                   // control rate; the Uno's Timer2 divides 16 MHz / 256 / 250
 #define RIG_TICK_MS (1000 / RIG_TICK_HZ)  // whole milliseconds per tick (checked in motor_channel.cpp)
-#define RIG_DUTY_FULL 1000000L        // duty unit inside the firmware: ppm of full scale (wire: permille)
+#define RIG_DUTY_FULL 1000000L            // duty unit inside the firmware: ppm of full scale (wire: permille)
 
 // ---- speed measurement (single-channel encoders, rising edges)
-#define RIG_ENC_TIMEOUT_US 300000UL   // no edge for this long reads as 0 Hz (20 ppr: below 0.17 Hz)
+#define RIG_ENC_TIMEOUT_US 300000UL  // no edge for this long reads as 0 Hz (20 ppr: below 0.17 Hz)
 // Speeds above this read as this (an edge bounce, noise on the line): 4x any shaft of the rig
 // (25 Hz no-load), the wire's meas_*_mhz range, and the bound that keeps the PI's products in
 // 32 bits (pi_controller.cpp).
@@ -35,29 +35,29 @@
 #define RIG_TX_RESERVE 128            // TEL is skipped unless this much TX room stays free after it
 
 // ---- EEPROM layout (bytes): boot counter, then the config image (see config_store.h)
-#define RIG_EE_BOOT_COUNT 0           // uint16 little-endian + its complement
-#define RIG_EE_CONFIG 16              // "SR", config_version, key count, values, CRC-16
+#define RIG_EE_BOOT_COUNT 0  // uint16 little-endian + its complement
+#define RIG_EE_CONFIG 16     // "SR", config_version, key count, values, CRC-16
 #define RIG_EE_MAGIC_0 'S'
 #define RIG_EE_MAGIC_1 'R'
 
 // ---- board
 #if defined(__AVR_ATmega328P__) || !defined(__AVR__)  // Arduino Uno/Nano; native tests mimic it
-#define RIG_PIN_IN1 7                 // motor A direction (PD7)
-#define RIG_PIN_IN2 6                 // motor A direction (PD6)
-#define RIG_PIN_IN3 5                 // motor B direction (PD5)
-#define RIG_PIN_IN4 4                 // motor B direction (PD4)
-#define RIG_PIN_ENA 9                 // motor A PWM, OC1A (PB1)
-#define RIG_PIN_ENB 10                // motor B PWM, OC1B (PB2)
-#define RIG_PIN_ENC_A 2               // motor A encoder, INT0 (PD2)
-#define RIG_PIN_ENC_B 3               // motor B encoder, INT1 (PD3)
-#define RIG_PWM_TOP 799               // Timer1 fast PWM mode 14, TOP = ICR1: 16 MHz / 800 = 20 kHz
-#define RIG_UART_RX_SIZE 64           // power of two
-#define RIG_UART_TX_SIZE 256          // power of two: a full reply plus telemetry never blocks
+#define RIG_PIN_IN1 7                                 // motor A direction (PD7)
+#define RIG_PIN_IN2 6                                 // motor A direction (PD6)
+#define RIG_PIN_IN3 5                                 // motor B direction (PD5)
+#define RIG_PIN_IN4 4                                 // motor B direction (PD4)
+#define RIG_PIN_ENA 9                                 // motor A PWM, OC1A (PB1)
+#define RIG_PIN_ENB 10                                // motor B PWM, OC1B (PB2)
+#define RIG_PIN_ENC_A 2                               // motor A encoder, INT0 (PD2)
+#define RIG_PIN_ENC_B 3                               // motor B encoder, INT1 (PD3)
+#define RIG_PWM_TOP 799       // Timer1 fast PWM mode 14, TOP = ICR1: 16 MHz / 800 = 20 kHz
+#define RIG_UART_RX_SIZE 64   // power of two
+#define RIG_UART_TX_SIZE 256  // power of two: a full reply plus telemetry never blocks
 #define RIG_WDT_TIMEOUT WDTO_120MS
 // Valve pins the firmware accepts: the free ones. Not 0/1 (UART), 2-7, 9, 10 (rig), 13 (the
 // bootloader blinks the LED on it at every reset).
-#define RIG_VALVE_PIN_OK(pin) ((pin) == 0 || (pin) == 8 || (pin) == 11 || (pin) == 12 || \
-                               ((pin) >= 14 && (pin) <= 19))
+#define RIG_VALVE_PIN_OK(pin) \
+  ((pin) == 0 || (pin) == 8 || (pin) == 11 || (pin) == 12 || ((pin) >= 14 && (pin) <= 19))
 #else
 #error "fw_defaults.h: no pin map for this board"
 #endif

@@ -19,11 +19,13 @@ volatile uint8_t pending;
 uint32_t overruns;
 }  // namespace
 
-ISR(TIMER2_COMPA_vect) { pending++; }
+ISR(TIMER2_COMPA_vect) {
+  pending++;
+}
 
 void control_timer_init(void) {
-  TCCR2A = _BV(WGM21);               // CTC, TOP = OCR2A
-  TCCR2B = _BV(CS22) | _BV(CS21);    // clk / 256
+  TCCR2A = _BV(WGM21);             // CTC, TOP = OCR2A
+  TCCR2B = _BV(CS22) | _BV(CS21);  // clk / 256
   OCR2A = TICK_OCR;
   TCNT2 = 0;
   TIMSK2 = _BV(OCIE2A);
@@ -36,9 +38,13 @@ uint8_t control_timer_take(void) {
     pending = 0;
     late = TCNT2 > TICK_OCR / 2;
   }
-  if (n > 1) overruns += n - 1;
-  else if (n == 1 && late) overruns++;
+  if (n > 1)
+    overruns += n - 1;
+  else if (n == 1 && late)
+    overruns++;
   return n;
 }
 
-uint32_t hal_loop_overruns(void) { return overruns; }
+uint32_t hal_loop_overruns(void) {
+  return overruns;
+}

@@ -25,7 +25,7 @@ ISR(INT1_vect) {
 }
 
 void encoders_init(void) {
-  DDRD &= (uint8_t)~(_BV(PD2) | _BV(PD3));
+  DDRD &= (uint8_t) ~(_BV(PD2) | _BV(PD3));
   PORTD |= _BV(PD2) | _BV(PD3);  // pull-ups: an unplugged encoder reads high, never floats
   EICRA = _BV(ISC01) | _BV(ISC00) | _BV(ISC11) | _BV(ISC10);  // rising edges
   EIFR = _BV(INTF0) | _BV(INTF1);

@@ -49,7 +49,9 @@ void hal_motor_write(uint8_t motor, int32_t duty_ppm) {
     direction[motor] = dir;
   }
   if (!dir) return;
-  if (motor == RIG_MOTOR_A) OCR1A = ocr;
-  else OCR1B = ocr;
+  if (motor == RIG_MOTOR_A)
+    OCR1A = ocr;
+  else
+    OCR1B = ocr;
   TCCR1A |= b.com_bit;
 }

@@ -27,9 +27,9 @@ extern "C" void early_init(void) __attribute__((naked, used, section(".init3")))
 
 void early_init(void) {
   // ENA/ENB low before anything else (the bridge's enable lines), IN1..IN4 low: motors off.
-  PORTB &= (uint8_t)~(_BV(PB1) | _BV(PB2));
+  PORTB &= (uint8_t) ~(_BV(PB1) | _BV(PB2));
   DDRB |= _BV(PB1) | _BV(PB2);
-  PORTD &= (uint8_t)~(_BV(PD7) | _BV(PD6) | _BV(PD5) | _BV(PD4));
+  PORTD &= (uint8_t) ~(_BV(PD7) | _BV(PD6) | _BV(PD5) | _BV(PD4));
   DDRD |= _BV(PD7) | _BV(PD6) | _BV(PD5) | _BV(PD4);
   uint8_t handed_over;
   __asm__ __volatile__("mov %0, r2" : "=r"(handed_over));

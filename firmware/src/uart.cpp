@@ -48,7 +48,8 @@ ISR(USART_UDRE_vect) {
 }
 
 void uart_init(uint32_t baud) {
-  uint16_t ubrr = (uint16_t)((F_CPU + 4 * baud) / (8 * baud) - 1);  // double speed: 115200 is -> 117647 (+2.1 %)
+  uint16_t ubrr =
+      (uint16_t)((F_CPU + 4 * baud) / (8 * baud) - 1);  // double speed: 115200 is -> 117647 (+2.1 %)
   UBRR0 = ubrr;
   UCSR0A = _BV(U2X0);
   UCSR0C = _BV(UCSZ01) | _BV(UCSZ00);  // 8N1
@@ -78,6 +79,8 @@ void hal_tx_write(const char *data, uint8_t n) {
 
 uint32_t hal_rx_dropped(void) {
   uint32_t n;
-  ATOMIC_BLOCK(ATOMIC_RESTORESTATE) { n = rx_dropped; }  // 32 bits: the ISR may write mid-read
+  ATOMIC_BLOCK(ATOMIC_RESTORESTATE) {
+    n = rx_dropped;
+  }  // 32 bits: the ISR may write mid-read
   return n;
 }

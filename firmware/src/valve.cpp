@@ -30,6 +30,8 @@ void hal_valve_config(uint8_t pin) {
 
 void hal_valve_write(uint8_t open) {
   if (!valve_port) return;
-  if (open) *valve_port |= valve_mask;
-  else *valve_port &= (uint8_t)~valve_mask;
+  if (open)
+    *valve_port |= valve_mask;
+  else
+    *valve_port &= (uint8_t)~valve_mask;
 }

@@ -13,7 +13,9 @@ wanted = get_core_dependencies()["tool-scons"]
 x, y, z = (int(p) for p in SCons.__version__.split(".")[:3])
 as_package = Version(f"{x}.{x * 10000 + y * 100 + z}.0")
 if not SimpleSpec(wanted).match(as_package):
-    print(f"scons {SCons.__version__} (tool-scons {as_package}) does not satisfy this PlatformIO's "
-          f"tool-scons {wanted}: pin the matching scons in pyproject.toml's 'firmware' extra")
+    print(
+        f"scons {SCons.__version__} (tool-scons {as_package}) does not satisfy this PlatformIO's "
+        f"tool-scons {wanted}: pin the matching scons in pyproject.toml's 'firmware' extra"
+    )
     sys.exit(1)
 print(as_package, os.path.dirname(SCons.__file__))

@@ -4,6 +4,7 @@ the simulation's outputs, a scripted spin on the emulated rig (fields, not times
 `python tests/cli/transcripts.py --update` rewrites tests/cli/golden/ from the current code;
 tests/cli/test_golden_transcripts.py compares against it.
 """
+
 from __future__ import annotations
 
 import json

@@ -1,5 +1,6 @@
 """A scripted device on a real pty pair, speaking the real codec: the pretend rig of the
 device-client tests and of the `rig` CLI tests (tests/host imports this file by path)."""
+
 import os
 import select
 import threading
@@ -29,22 +30,40 @@ class ScriptedDevice:
         self.handlers = dict(handlers or {})
         self.lose_replies = {}
         self.drop_frames = {}
-        known = dict(proto_major=P.PROTOCOL_VERSION[0], proto_minor=P.PROTOCOL_VERSION[1], schema_hash=P.SCHEMA_HASH,
-                     fw_major=1, fw_minor=2, fw_patch=3, caps=1, motors=2, boot_count=7, reset_cause=2,
-                     config_status=0)
+        known = dict(
+            proto_major=P.PROTOCOL_VERSION[0],
+            proto_minor=P.PROTOCOL_VERSION[1],
+            schema_hash=P.SCHEMA_HASH,
+            fw_major=1,
+            fw_minor=2,
+            fw_patch=3,
+            caps=1,
+            motors=2,
+            boot_count=7,
+            reset_cause=2,
+            config_status=0,
+        )
         # every field of the spec's HELLO record, so the device follows the spec as it grows
         self.hello_fields = {f.name: known.get(f.name, 0) for f in P.REQUESTS["HELLO"].reply}
         self.hello_fields.update(hello or {})
-        self.status = dict(state=IDLE, flags=P.FLAGS.mask("ENCODERS"), faults=0, spin_mhz=0, meas_a_mhz=0,
-                           meas_b_mhz=0, duty_a_pm=0, duty_b_pm=0)
+        self.status = dict(
+            state=IDLE,
+            flags=P.FLAGS.mask("ENCODERS"),
+            faults=0,
+            spin_mhz=0,
+            meas_a_mhz=0,
+            meas_b_mhz=0,
+            duty_a_pm=0,
+            duty_b_pm=0,
+        )
         self.status.update(status or {})
         self.tel_period_s = tel_period_s
         self.config = {k.id: k.default for k in P.CONFIG.values()}
-        self.frames = []          # (monotonic time, raw line, decoded request)
-        self.executed = []        # names of requests actually executed
+        self.frames = []  # (monotonic time, raw line, decoded request)
+        self.executed = []  # names of requests actually executed
         self.rx_bytes = bytearray()
         self.event_seq = 0
-        self._last = None         # (seq, raw line) of the last executed request
+        self._last = None  # (seq, raw line) of the last executed request
         self._last_reply = []
         self.master, self.slave = os.openpty()
         tty.setraw(self.slave)
@@ -106,7 +125,7 @@ class ScriptedDevice:
     def _handle(self, message, raw):
         self.frames.append((time.monotonic(), raw, message))
         if self.drop_frames.get(message.name, 0) > 0:
-            self.drop_frames[message.name] -= 1                            # lost on the way in
+            self.drop_frames[message.name] -= 1  # lost on the way in
             return
         if self._last == (message.seq, raw):
             self.send(*self._last_reply)
@@ -116,9 +135,9 @@ class ScriptedDevice:
         reply = handler(message)
         replies = [] if reply is None else reply if isinstance(reply, list) else [reply]
         if not any(r.kind == "nak" and r.error.name in FRAME_ERRORS for r in replies if isinstance(r, P.Message)):
-            self._last, self._last_reply = (message.seq, raw), replies   # frame-level NAKs are never cached
+            self._last, self._last_reply = (message.seq, raw), replies  # frame-level NAKs are never cached
         if self.lose_replies.get(message.name, 0) > 0:
-            self.lose_replies[message.name] -= 1                          # executed, but the reply is lost
+            self.lose_replies[message.name] -= 1  # executed, but the reply is lost
         elif replies:
             self.send(*replies)
 

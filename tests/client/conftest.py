@@ -1,10 +1,11 @@
 """Fixtures of the device-client tests: a scripted device on a pty and clients connected to it."""
+
 import pytest
 import serial
+from client_support import ScriptedDevice
 
 import spinrig.protocol as P
-from client_support import ScriptedDevice
-from spinrig.host.client import Client
+from spinrig.host.device.client import Client
 
 
 @pytest.fixture
@@ -29,4 +30,3 @@ def open_client():
     for client, port in made:
         client.close()
         port.close()
-

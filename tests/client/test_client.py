@@ -1,15 +1,16 @@
 """The device client against a scripted device on a real pty: replies, retransmits, NAKs, events,
 keepalive, connect through the auto-reset, version checks, sessions that stop the motors."""
+
 import dataclasses
 import threading
 import time
 import warnings
 
 import pytest
-
-import spinrig.protocol as P
 from client_support import ScriptedDevice, wait_until
-from spinrig.host import client as C
+
+import spinrig.host.device.client as C
+import spinrig.protocol as P
 
 
 def test_request_returns_the_ack(device, open_client):
@@ -20,13 +21,13 @@ def test_request_returns_the_ack(device, open_client):
 
 
 def test_timeout_after_resending_the_same_frame(device, open_client):
-    device.handlers["PING"] = lambda m: None            # a device that never answers
+    device.handlers["PING"] = lambda m: None  # a device that never answers
     client = open_client(device, timeout=0.1, retries=2)
     with pytest.raises(C.DeviceTimeout, match=r"no reply to PING #\d+ after 3 tries"):
         client.request("PING")
     assert wait_until(lambda: len(device.frames) == 3)
     raws = {raw for _, raw, _ in device.frames}
-    assert len(raws) == 1                                # same seq, same bytes, three times
+    assert len(raws) == 1  # same seq, same bytes, three times
 
 
 def test_a_dropped_frame_is_retransmitted_with_the_same_seq(device, open_client):
@@ -55,7 +56,7 @@ def test_nak_becomes_a_nak_error_named_from_the_spec(device, open_client):
     assert (exc.name, exc.code, exc.request) == ("NOT_ARMED", P.error_by_name("NOT_ARMED").code, "FIRE")
     assert exc.description == P.error_by_name("NOT_ARMED").doc
     assert str(exc) == f"FIRE refused: NOT_ARMED (7): {exc.description}" and "\n" not in str(exc)
-    assert len(device.received("FIRE")) == 1             # a final NAK is not retried
+    assert len(device.received("FIRE")) == 1  # a final NAK is not retried
 
 
 def test_nak_bad_crc_is_resent_then_acked(device, open_client):
@@ -64,7 +65,7 @@ def test_nak_bad_crc_is_resent_then_acked(device, open_client):
     def first_bad_crc(m):
         if not naks:
             naks.append(m)
-            return P.nak(None, m.seq, "BAD_CRC")         # as the device answers a corrupted frame
+            return P.nak(None, m.seq, "BAD_CRC")  # as the device answers a corrupted frame
         return P.ack("STOP", m.seq, state=1)
 
     device.handlers["STOP"] = first_bad_crc
@@ -78,8 +79,17 @@ def test_events_reach_subscribers_queues_and_the_latest_slot(device, open_client
     seen = []
     client.subscribe(seen.append)
     q = client.event_queue()
-    tel = device.event("TEL", state=3, flags=4, faults=0, spin_mhz=-10000, meas_a_mhz=-9990, meas_b_mhz=-10010,
-                       duty_a_pm=-420, duty_b_pm=410)
+    tel = device.event(
+        "TEL",
+        state=3,
+        flags=4,
+        faults=0,
+        spin_mhz=-10000,
+        meas_a_mhz=-9990,
+        meas_b_mhz=-10010,
+        duty_a_pm=-420,
+        duty_b_pm=410,
+    )
     state = device.event("STATE", state=3, prev=2, reason=P.REASONS.value("IN_TOLERANCE"))
     device.send(b"noise\r\n", tel, b"$9,TEL,1*0000\n", state)
     assert wait_until(lambda: len(seen) == 2)
@@ -93,8 +103,9 @@ def test_events_reach_subscribers_queues_and_the_latest_slot(device, open_client
 def test_wait_event_and_a_failing_subscriber_do_not_stop_the_link(device, open_client):
     client = open_client(device)
     client.subscribe(lambda m: 1 / 0)
-    threading.Timer(0.1, lambda: device.send(device.event("SHOT", shot=3, spin_mhz=0, meas_a_mhz=0, meas_b_mhz=0,
-                                                          valve_ms=0))).start()
+    threading.Timer(
+        0.1, lambda: device.send(device.event("SHOT", shot=3, spin_mhz=0, meas_a_mhz=0, meas_b_mhz=0, valve_ms=0))
+    ).start()
     shot = client.wait_event("SHOT", timeout=3, where=lambda m: m["shot"] == 3)
     assert shot is not None and shot["valve_ms"] == 0
     assert client.request("PING")["uptime_ms"] == 12345
@@ -107,7 +118,7 @@ def test_keepalive_pings_well_within_the_lease_and_stops_on_request(device, open
     assert period == pytest.approx(0.15)
     assert wait_until(lambda: len(device.received("PING")) >= 6, timeout=5)
     times = [t for t, _, m in device.frames]
-    assert max(b - a for a, b in zip(times, times[1:])) < 0.5   # the device's lease never runs out
+    assert max(b - a for a, b in zip(times, times[1:])) < 0.5  # the device's lease never runs out
     client.stop_keepalive()
     count = len(device.frames)
     time.sleep(0.5)
@@ -125,13 +136,13 @@ def test_connect_waits_for_boot_through_the_auto_reset(device, open_client):
     before_boot = []
 
     def reset_then_boot():
-        time.sleep(0.4)                                 # the bootloader: silence, then the firmware
+        time.sleep(0.4)  # the bootloader: silence, then the firmware
         before_boot.append(bytes(device.rx_bytes))
         device.send(b"\x00\xfe\x14", device.boot_event())
 
     threading.Thread(target=reset_then_boot, daemon=True).start()
     hello = client.connect(timeout=5)
-    assert before_boot == [b""]                          # nothing was sent into the bootloader
+    assert before_boot == [b""]  # nothing was sent into the bootloader
     assert hello.protocol == P.PROTOCOL_VERSION and hello.firmware == (1, 2, 3) and hello.boot_count == 7
     assert hello.encoders and hello.reset_cause == ["EXTERNAL"] and client.boots == 1
     assert [m.name for m in device.received()] == ["HELLO"]
@@ -139,8 +150,9 @@ def test_connect_waits_for_boot_through_the_auto_reset(device, open_client):
 
 def test_connect_retries_hello_when_no_boot_event_comes(device, open_client):
     ignored = []
-    device.handlers["HELLO"] = lambda m: (ignored.append(m), None)[1] if len(ignored) < 2 else \
-        P.ack("HELLO", m.seq, **device.hello_fields)
+    device.handlers["HELLO"] = lambda m: (
+        (ignored.append(m), None)[1] if len(ignored) < 2 else P.ack("HELLO", m.seq, **device.hello_fields)
+    )
     client = open_client(device)
     hello = client.connect(timeout=5, boot_wait=0.2)
     assert hello.motors == 2 and len(device.received("HELLO")) == 3
@@ -167,15 +179,15 @@ def test_major_mismatch_refuses_with_one_line_saying_what_to_do(open_client):
 
 def test_older_device_minor_warns_and_newer_requests_are_refused_locally(monkeypatch, device, open_client):
     major, minor = P.PROTOCOL_VERSION
-    monkeypatch.setattr(P, "PROTOCOL_VERSION", (major, minor + 1))          # this host knows one more minor,
+    monkeypatch.setattr(P, "PROTOCOL_VERSION", (major, minor + 1))  # this host knows one more minor,
     monkeypatch.setitem(P.REQUESTS, "TEL_RATE", dataclasses.replace(P.REQUESTS["TEL_RATE"], since=minor + 1))
-    client = open_client(device)                                              # in which TEL_RATE was added
+    client = open_client(device)  # in which TEL_RATE was added
     with pytest.warns(C.ProtocolVersionWarning, match=rf"firmware speaks protocol {major}\.{minor}, this host"):
         client.connect(timeout=3, boot_wait=0)
     with pytest.raises(C.UnsupportedRequest, match=rf"TEL_RATE needs protocol {major}\.{minor + 1}.*run `rig flash`"):
         client.tel_rate(0.1)
     assert device.received("TEL_RATE") == []
-    assert client.ping() == 12.345                                            # the common subset works
+    assert client.ping() == 12.345  # the common subset works
 
 
 def test_newer_device_minor_warns_and_works(open_client):
@@ -238,27 +250,39 @@ def test_client_context_manager_stops_on_exception_and_close_ends_its_threads(de
 def test_a_lost_link_fails_the_waiting_request_and_every_later_one(device, open_client):
     device.handlers["STATUS"] = lambda m: None
     client = open_client(device, timeout=30.0, retries=0)
-    threading.Timer(0.2, device.close).start()          # the cable is pulled while STATUS waits
+    threading.Timer(0.2, device.close).start()  # the cable is pulled while STATUS waits
     with pytest.raises(C.LinkError, match="link is down"):
-        client.status()                                  # long before its 30 s timeout
+        client.status()  # long before its 30 s timeout
     assert client.link_error is not None
     with pytest.raises(C.LinkError, match="link is down"):
         client.ping()
 
 
 def test_typed_helpers_convert_units(device, open_client):
-    device.handlers.update({
-        "STATUS": lambda m: P.ack("STATUS", m.seq, state=P.STATES.value("FAULT"), flags=P.FLAGS.mask("OPEN_LOOP"),
-                                  faults=P.FAULTS.mask("STALL_B"), spin_mhz=12500, meas_a_mhz=12000,
-                                  meas_b_mhz=0, duty_a_pm=510, duty_b_pm=-990),
-        "FIRE": lambda m: P.ack("FIRE", m.seq, shot=4, valve_ms=0),
-        "ARM": lambda m: P.ack("ARM", m.seq, window_ms=5000),
-        "CLEAR": lambda m: P.ack("CLEAR", m.seq, was=P.STATES.value("FAULT"), faults=P.FAULTS.mask("STALL_B")),
-        "MOTOR": lambda m: P.ack("MOTOR", m.seq, motor=m["motor"], duty_pm=m["duty_pm"]),
-        "TEL_RATE": lambda m: P.ack("TEL_RATE", m.seq, period_ms=m["period_ms"]),
-        "CFG_LIST": lambda m: P.ack("CFG_LIST", m.seq, index=m["index"], count=2, key=[1, 19][m["index"]],
-                                    value=[20, 1000][m["index"]]),
-    })
+    device.handlers.update(
+        {
+            "STATUS": lambda m: P.ack(
+                "STATUS",
+                m.seq,
+                state=P.STATES.value("FAULT"),
+                flags=P.FLAGS.mask("OPEN_LOOP"),
+                faults=P.FAULTS.mask("STALL_B"),
+                spin_mhz=12500,
+                meas_a_mhz=12000,
+                meas_b_mhz=0,
+                duty_a_pm=510,
+                duty_b_pm=-990,
+            ),
+            "FIRE": lambda m: P.ack("FIRE", m.seq, shot=4, valve_ms=0),
+            "ARM": lambda m: P.ack("ARM", m.seq, window_ms=5000),
+            "CLEAR": lambda m: P.ack("CLEAR", m.seq, was=P.STATES.value("FAULT"), faults=P.FAULTS.mask("STALL_B")),
+            "MOTOR": lambda m: P.ack("MOTOR", m.seq, motor=m["motor"], duty_pm=m["duty_pm"]),
+            "TEL_RATE": lambda m: P.ack("TEL_RATE", m.seq, period_ms=m["period_ms"]),
+            "CFG_LIST": lambda m: P.ack(
+                "CFG_LIST", m.seq, index=m["index"], count=2, key=[1, 19][m["index"]], value=[20, 1000][m["index"]]
+            ),
+        }
+    )
     client = open_client(device)
     status = client.status()
     assert (status.state, status.flags, status.faults) == ("FAULT", ["OPEN_LOOP"], ["STALL_B"])

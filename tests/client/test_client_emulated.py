@@ -1,13 +1,14 @@
 """The device client against the real firmware image in the emulated rig (versions, lease, E-stop)."""
+
 import time
 import warnings
 
 import pytest
 import serial
 
+import spinrig.host.device.client as C
 import spinrig.protocol as P
-from spinrig.host import client as C
-from spinrig.host.emulator import Emulator, default_binary
+from spinrig.host.emulator.harness import Emulator, default_binary
 
 pytestmark = pytest.mark.emulator
 
@@ -28,7 +29,7 @@ def rig_client(firmware_elf, tmp_path):
 
 def test_the_firmware_speaks_this_protocol_and_the_keepalive_holds_the_lease(rig_client):
     with warnings.catch_warnings():
-        warnings.simplefilter("error")                       # no version or schema-hash warning
+        warnings.simplefilter("error")  # no version or schema-hash warning
         hello = rig_client.connect(timeout=10)
     assert hello.protocol == P.PROTOCOL_VERSION and hello.schema_hash == P.SCHEMA_HASH
     lease_ms = P.config_key("lease_ms").min * 3
@@ -37,9 +38,9 @@ def test_the_firmware_speaks_this_protocol_and_the_keepalive_holds_the_lease(rig
     states = rig_client.event_queue()
     with rig_client.session():
         rig_client.spin(8)
-        time.sleep(4 * lease_ms / 1000)                      # only the keepalive talks meanwhile
+        time.sleep(4 * lease_ms / 1000)  # only the keepalive talks meanwhile
         assert rig_client.status().target_hz == 8.0
-    assert rig_client.status().target_hz == 0.0              # session() sent STOP on the way out
+    assert rig_client.status().target_hz == 0.0  # session() sent STOP on the way out
     reasons = [P.reason_name(m["reason"]) for m in list(states.queue) if m.name == "STATE"]
     assert "LEASE_EXPIRED" not in reasons
 

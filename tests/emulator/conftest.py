@@ -1,12 +1,13 @@
 """Fixtures for the harness tests: the probe sketch (built once with avr-gcc) in a running rig."""
+
 from __future__ import annotations
 
 from pathlib import Path
 
 import pytest
-
 from emulator_support import Probe, build_probe
-from spinrig.host.emulator import Emulator, default_binary
+
+from spinrig.host.emulator.harness import Emulator, default_binary
 
 
 @pytest.fixture(scope="session")

@@ -1,4 +1,5 @@
 """Helpers for the harness tests: the probe sketch's serial protocol and ATmega328P registers."""
+
 from __future__ import annotations
 
 import math
@@ -15,9 +16,9 @@ PIND, DDRB, PORTB, DDRC, PORTC, DDRD, PORTD = 0x29, 0x24, 0x25, 0x27, 0x28, 0x2A
 TCCR1A, TCCR1B, ICR1, OCR1A, OCR1B = 0x80, 0x81, 0x86, 0x88, 0x8A
 COM1A1, COM1A0, COM1B1, COM1B0 = 0x80, 0x40, 0x20, 0x10
 CS10 = 0x01
-PB1, PB2 = 0x02, 0x04                   # ENA (D9), ENB (D10)
+PB1, PB2 = 0x02, 0x04  # ENA (D9), ENB (D10)
 IN1, IN2, IN3, IN4 = 0x80, 0x40, 0x20, 0x10  # PD7, PD6, PD5, PD4
-ENCODER_PULLUPS = 0x0C                  # PD2, PD3 as INPUT_PULLUP
+ENCODER_PULLUPS = 0x0C  # PD2, PD3 as INPUT_PULLUP
 MCUSR_PORF, MCUSR_EXTRF, MCUSR_WDRF = 0x01, 0x02, 0x08
 
 DEFAULT_NO_LOAD_HZ = (25.0, 25.0 * 0.97)
@@ -30,8 +31,23 @@ def build_probe(out_dir: Path) -> Path:
     if avr_gcc is None:
         raise RuntimeError("avr-gcc not found: run `make setup` (Debian package gcc-avr)")
     elf = out_dir / "probe.elf"
-    subprocess.run([avr_gcc, "-mmcu=atmega328p", "-DF_CPU=16000000UL", "-Os", "-Wall", "-Wextra",
-                    "-Werror", "-o", str(elf), str(PROBE_SOURCE)], check=True, capture_output=True, text=True)
+    subprocess.run(
+        [
+            avr_gcc,
+            "-mmcu=atmega328p",
+            "-DF_CPU=16000000UL",
+            "-Os",
+            "-Wall",
+            "-Wextra",
+            "-Werror",
+            "-o",
+            str(elf),
+            str(PROBE_SOURCE),
+        ],
+        check=True,
+        capture_output=True,
+        text=True,
+    )
     return elf
 
 

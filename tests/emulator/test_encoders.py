@@ -1,8 +1,8 @@
 """Encoder square waves on PD2/PD3 (INT0/INT1): exact counts, rate, unplugging, none fitted."""
+
 import math
 
 import pytest
-
 from emulator_support import DEFAULT_NO_LOAD_HZ, IN1, IN3, PB1, PB2, PIND, PORTB, Probe
 
 pytestmark = pytest.mark.emulator

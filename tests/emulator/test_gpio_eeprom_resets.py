@@ -1,6 +1,6 @@
 """Valve/GPIO probe, EEPROM persistence, external and watchdog resets, sim-time waits."""
-import pytest
 
+import pytest
 from emulator_support import MCUSR_EXTRF, MCUSR_PORF, MCUSR_WDRF, Probe
 
 pytestmark = pytest.mark.emulator
@@ -9,12 +9,15 @@ CYCLE_S = 1 / 16e6
 PROBE_OVERHEAD_S = 64 * CYCLE_S
 
 
-@pytest.mark.parametrize("pin, port, bit, micros", [
-    (8, "B", 0, 5000),
-    (12, "B", 4, 120000),
-    (14, "C", 0, 250),
-    (19, "C", 5, 40000),
-])
+@pytest.mark.parametrize(
+    "pin, port, bit, micros",
+    [
+        (8, "B", 0, 5000),
+        (12, "B", 4, 120000),
+        (14, "C", 0, 250),
+        (19, "C", 5, 40000),
+    ],
+)
 def test_valve_pulse_length_is_measured_in_sim_time(probe, rig, pin, port, bit, micros):
     assert probe.cmd(f"p {port}{bit} {micros:x}") == "ok"
     g = rig.status()["gpio"][str(pin)]
@@ -94,8 +97,14 @@ def test_power_on_then_external_reset_flags(probe, rig):
     assert reply["mcusr"] == MCUSR_EXTRF  # the probe cleared MCUSR at boot, as firmware should
     assert probe.readline() == f"probe boot mcusr={MCUSR_EXTRF:02x}"
     resets = rig.status()["resets"]
-    assert resets == {"power_on": 1, "external": 1, "watchdog": 0, "total": 2,
-                      "last_cause": "external", "last_mcusr": MCUSR_EXTRF}
+    assert resets == {
+        "power_on": 1,
+        "external": 1,
+        "watchdog": 0,
+        "total": 2,
+        "last_cause": "external",
+        "last_mcusr": MCUSR_EXTRF,
+    }
 
 
 def test_mcusr_keeps_flags_the_firmware_did_not_clear(probe, rig):
@@ -124,6 +133,7 @@ def test_reset_flush_discards_output_not_yet_read(probe, rig):
 
 def test_motors_coast_through_a_reset(probe, rig):
     from emulator_support import IN1, PB1, PORTB
+
     probe.enable_outputs()
     probe.write(PORTB, PB1)
     probe.directions(IN1)

@@ -1,11 +1,12 @@
 """rig-emulator as a process: command line, control channel robustness, exit paths."""
+
 import json
 import signal
 import subprocess
 
 import pytest
 
-from spinrig.host.emulator import EmulatorError
+from spinrig.host.emulator.harness import EmulatorError
 
 pytestmark = pytest.mark.emulator
 
@@ -14,18 +15,21 @@ def run_harness(harness, *args, stdin=b"", timeout=30):
     return subprocess.run([str(harness), *map(str, args)], input=stdin, capture_output=True, timeout=timeout)
 
 
-@pytest.mark.parametrize("args, fragment", [
-    ((), "--elf PATH is required"),
-    (("--elf", "/no/such.elf"), "No such file"),
-    (("--ppr", "x"), "--ppr"),
-    (("--ppr", "2.5"), "integer"),
-    (("--speed", "-1"), "--speed"),
-    (("--tau", "0"), "--tau"),
-    (("--no-load-hz", "25,x"), "--no-load-hz"),
-    (("--deadband", "1.5"), "--deadband"),
-    (("--bogus",), "unknown option '--bogus'"),
-    (("stray",), "unexpected argument 'stray'"),
-])
+@pytest.mark.parametrize(
+    "args, fragment",
+    [
+        ((), "--elf PATH is required"),
+        (("--elf", "/no/such.elf"), "No such file"),
+        (("--ppr", "x"), "--ppr"),
+        (("--ppr", "2.5"), "integer"),
+        (("--speed", "-1"), "--speed"),
+        (("--tau", "0"), "--tau"),
+        (("--no-load-hz", "25,x"), "--no-load-hz"),
+        (("--deadband", "1.5"), "--deadband"),
+        (("--bogus",), "unknown option '--bogus'"),
+        (("stray",), "unexpected argument 'stray'"),
+    ],
+)
 def test_bad_arguments_exit_2_with_one_line(harness, probe_elf, args, fragment):
     full = args if args[:1] == ("--elf",) or not args else ("--elf", probe_elf, *args)
     result = run_harness(harness, *full)
@@ -50,7 +54,7 @@ def test_a_bootloader_must_be_intel_hex_inside_the_boot_section(harness, probe_e
     garbage.write_text("not a hex file\n")
     result = run_harness(harness, "--elf", probe_elf, "--bootloader", garbage)
     assert result.returncode == 2 and "not a readable Intel HEX file" in result.stderr.decode()
-    low = tmp_path / "low.hex"            # one byte at 0x0100: the application's space
+    low = tmp_path / "low.hex"  # one byte at 0x0100: the application's space
     low.write_text(":01010000FFFF\n:00000001FF\n")
     result = run_harness(harness, "--elf", probe_elf, "--bootloader", low)
     assert result.returncode == 2
@@ -66,8 +70,7 @@ def test_oversized_eeprom_file_is_refused(harness, probe_elf, tmp_path):
 
 
 def test_first_line_names_the_pty_and_a_script_runs_to_its_end(harness, probe_elf):
-    result = run_harness(harness, "--elf", probe_elf, "--speed", "0",
-                         stdin=b"wait 0.05\nstatus\nquit\n")
+    result = run_harness(harness, "--elf", probe_elf, "--speed", "0", stdin=b"wait 0.05\nstatus\nquit\n")
     assert result.returncode == 0
     lines = [json.loads(line) for line in result.stdout.decode().splitlines()]
     assert lines[0]["pty"].startswith("/dev/pts/")
@@ -77,24 +80,23 @@ def test_first_line_names_the_pty_and_a_script_runs_to_its_end(harness, probe_el
 
 
 def test_garbage_on_the_control_channel_gets_error_replies(harness, probe_elf):
-    garbage = (b"\xff\xfe\x00\x01 binary junk\n"
-               b"fly to the moon\n"
-               b"inject\n"
-               b"inject stall c\n"
-               b"inject sag 2\n"
-               b"inject noise many\n"
-               b"inject noise 5 exclude 300\n"
-               b"inject noise 5 exclude 0-255\n"
-               b"wait -1\n"
-               b"until soon\n"
-               b"trace maybe\n"
-               b"reset now\n"
-               b"eeprom write 0 zz\n"
-               b"eeprom read 1000 100\n"
-               b"eeprom save\n"
-               + b"status " + b"x" * 5000 + b"\n"
-               + b"a b c d e f g h i j k\n"
-               + b"status\nquit\n")
+    garbage = (
+        b"\xff\xfe\x00\x01 binary junk\n"
+        b"fly to the moon\n"
+        b"inject\n"
+        b"inject stall c\n"
+        b"inject sag 2\n"
+        b"inject noise many\n"
+        b"inject noise 5 exclude 300\n"
+        b"inject noise 5 exclude 0-255\n"
+        b"wait -1\n"
+        b"until soon\n"
+        b"trace maybe\n"
+        b"reset now\n"
+        b"eeprom write 0 zz\n"
+        b"eeprom read 1000 100\n"
+        b"eeprom save\n" + b"status " + b"x" * 5000 + b"\n" + b"a b c d e f g h i j k\n" + b"status\nquit\n"
+    )
     result = run_harness(harness, "--elf", probe_elf, "--speed", "0", stdin=garbage)
     assert result.returncode == 0
     replies = [json.loads(line) for line in result.stdout.decode().splitlines()[1:]]
@@ -120,8 +122,9 @@ def test_refused_command_raises_emulator_error(rig):
 
 
 def test_stdin_eof_ends_the_harness(harness, probe_elf):
-    proc = subprocess.Popen([str(harness), "--elf", str(probe_elf), "--speed", "1"],
-                            stdin=subprocess.PIPE, stdout=subprocess.PIPE)
+    proc = subprocess.Popen(
+        [str(harness), "--elf", str(probe_elf), "--speed", "1"], stdin=subprocess.PIPE, stdout=subprocess.PIPE
+    )
     try:
         assert b'"pty"' in proc.stdout.readline()
         proc.stdin.close()
@@ -135,8 +138,11 @@ def test_stdin_eof_ends_the_harness(harness, probe_elf):
 @pytest.mark.parametrize("sig", [signal.SIGTERM, signal.SIGINT])
 def test_signal_saves_eeprom_and_exits_0(harness, probe_elf, tmp_path, sig):
     image = tmp_path / "ee.bin"
-    proc = subprocess.Popen([str(harness), "--elf", str(probe_elf), "--speed", "0", "--eeprom", str(image)],
-                            stdin=subprocess.PIPE, stdout=subprocess.PIPE)
+    proc = subprocess.Popen(
+        [str(harness), "--elf", str(probe_elf), "--speed", "0", "--eeprom", str(image)],
+        stdin=subprocess.PIPE,
+        stdout=subprocess.PIPE,
+    )
     try:
         proc.stdout.readline()
         proc.stdin.write(b"eeprom write 16 c0ffee\n")

@@ -1,4 +1,5 @@
-"""spinrig.host.emulator (Emulator launcher) and host/protocol_emu.py (the emu:// URL handler)."""
+"""spinrig.host.emulator.harness (Emulator launcher) and host/protocol_emu.py (the emu:// URL handler)."""
+
 import signal
 import subprocess
 import sys
@@ -7,10 +8,10 @@ from pathlib import Path
 
 import pytest
 import serial
-
 from emulator_support import Probe
-from spinrig.host import emulator as launcher
-from spinrig.host.emulator import Emulator, EmulatorError, EmulatorNotBuilt
+
+import spinrig.host.emulator.harness as launcher
+from spinrig.host.emulator.harness import Emulator, EmulatorError, EmulatorNotBuilt
 
 pytestmark = pytest.mark.emulator
 
@@ -46,7 +47,7 @@ def test_environment_overrides_the_default_paths(monkeypatch, tmp_path):
 def test_defaults_resolve_inside_the_repository(monkeypatch):
     monkeypatch.delenv("RIG_EMULATOR_BIN", raising=False)
     monkeypatch.delenv("RIG_EMULATOR_ELF", raising=False)
-    root = Path(launcher.__file__).resolve().parents[1]
+    root = Path(launcher.__file__).resolve().parents[2]
     assert launcher.default_binary() == root / "build" / "emulator" / "rig-emulator"
     assert launcher.default_elf() == root / ".pio" / "build" / "uno" / "firmware.elf"
 
@@ -75,12 +76,30 @@ def test_arguments_are_checked_before_anything_runs(probe_elf, harness):
 
 
 def test_command_line_carries_every_option(probe_elf, harness, tmp_path):
-    emu = Emulator(probe_elf, binary=harness, eeprom=tmp_path / "e.bin", ppr=0, speed=2.5, seed=7,
-                   no_load_hz=(20, 19), tau=0.3, deadband=0.05, ball=2.0, trace=True)
+    emu = Emulator(
+        probe_elf,
+        binary=harness,
+        eeprom=tmp_path / "e.bin",
+        ppr=0,
+        speed=2.5,
+        seed=7,
+        no_load_hz=(20, 19),
+        tau=0.3,
+        deadband=0.05,
+        ball=2.0,
+        trace=True,
+    )
     args = emu.command_line()
-    for option, value in [("--ppr", "0"), ("--speed", "2.5"), ("--seed", "7"), ("--no-load-hz", "20,19"),
-                          ("--tau", "0.3"), ("--deadband", "0.05"), ("--ball", "2.0"),
-                          ("--eeprom", str(tmp_path / "e.bin"))]:
+    for option, value in [
+        ("--ppr", "0"),
+        ("--speed", "2.5"),
+        ("--seed", "7"),
+        ("--no-load-hz", "20,19"),
+        ("--tau", "0.3"),
+        ("--deadband", "0.05"),
+        ("--ball", "2.0"),
+        ("--eeprom", str(tmp_path / "e.bin")),
+    ]:
         assert args[args.index(option) + 1] == value
     assert "--trace" in args
 
@@ -101,11 +120,13 @@ def test_context_manager_stops_the_harness(probe_elf, harness):
 
 
 def test_a_killed_parent_leaves_no_harness_behind(probe_elf, harness):
-    script = ("import sys, time\n"
-              "from spinrig.host.emulator import Emulator\n"
-              f"emu = Emulator({str(probe_elf)!r}, binary={str(harness)!r}, speed=1).start()\n"
-              "print(emu.pid, flush=True)\n"
-              "time.sleep(60)\n")
+    script = (
+        "import sys, time\n"
+        "from spinrig.host.emulator.harness import Emulator\n"
+        f"emu = Emulator({str(probe_elf)!r}, binary={str(harness)!r}, speed=1).start()\n"
+        "print(emu.pid, flush=True)\n"
+        "time.sleep(60)\n"
+    )
     parent = subprocess.Popen([sys.executable, "-c", script], stdout=subprocess.PIPE, text=True)
     try:
         child = int(parent.stdout.readline())
@@ -125,7 +146,7 @@ def test_a_killed_parent_leaves_no_harness_behind(probe_elf, harness):
 def test_register_is_idempotent():
     launcher.register()
     launcher.register()
-    assert serial.protocol_handler_packages.count("spinrig.host") == 1
+    assert serial.protocol_handler_packages.count("spinrig.host.emulator") == 1
 
 
 @pytest.fixture
@@ -133,7 +154,7 @@ def emu_url(probe_elf, harness, monkeypatch, tmp_path):
     monkeypatch.setenv("RIG_EMULATOR_BIN", str(harness))
     monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path / "cache"))
     launcher.register()
-    return f"emu://?elf={probe_elf}&speed=0&factory=0"       # the probe is not the rig firmware
+    return f"emu://?elf={probe_elf}&speed=0&factory=0"  # the probe is not the rig firmware
 
 
 def test_emu_url_opens_a_port_that_owns_its_emulator(emu_url, tmp_path):
@@ -174,7 +195,8 @@ def test_emu_url_options_reach_the_emulator(emu_url, tmp_path):
 
 
 def test_emu_url_default_eeprom_is_per_encoder_fitting():
-    from spinrig.host.protocol_emu import parse_url
+    from spinrig.host.emulator.protocol_emu import parse_url
+
     assert parse_url("emu://")["eeprom"] == launcher.default_eeprom_path(20)
     assert parse_url("emu://?encoders=0")["eeprom"] == launcher.default_eeprom_path(0)
     assert parse_url("emu://?ppr=12&speed=2")["eeprom"] == launcher.default_eeprom_path(12)
@@ -183,7 +205,8 @@ def test_emu_url_default_eeprom_is_per_encoder_fitting():
 
 
 def test_emu_url_factory_step_on_an_image_that_is_no_rig_fails_cleanly(probe_elf, harness, monkeypatch, tmp_path):
-    from spinrig.host import protocol_emu
+    import spinrig.host.emulator.protocol_emu as protocol_emu
+
     monkeypatch.setenv("RIG_EMULATOR_BIN", str(harness))
     monkeypatch.setattr(protocol_emu, "FACTORY_HELLO_TIMEOUT_S", 0.5)
     launcher.register()
@@ -194,12 +217,15 @@ def test_emu_url_factory_step_on_an_image_that_is_no_rig_fails_cleanly(probe_elf
     assert not image.exists(), "still blank: no file, so the next open configures it"
 
 
-@pytest.mark.parametrize("url, fragment", [
-    ("emu://?torque=3", "option 'torque' unknown; valid options: ppr, encoders, eeprom, speed"),
-    ("emu://?ppr=many", "ppr='many' is invalid"),
-    ("emu://?encoders=yes", "encoders='yes' is invalid"),
-    ("emu://somewhere", "takes options only"),
-])
+@pytest.mark.parametrize(
+    "url, fragment",
+    [
+        ("emu://?torque=3", "option 'torque' unknown; valid options: ppr, encoders, eeprom, speed"),
+        ("emu://?ppr=many", "ppr='many' is invalid"),
+        ("emu://?encoders=yes", "encoders='yes' is invalid"),
+        ("emu://somewhere", "takes options only"),
+    ],
+)
 def test_emu_url_errors_are_one_line_value_errors(emu_url, url, fragment):
     with pytest.raises(ValueError) as info:
         serial.serial_for_url(url)
@@ -223,4 +249,3 @@ def test_events_arrive_on_the_queue(probe, rig):
     probe.cmd("x quiet")
     rig.wait_sim(0.01)
     assert rig.drain_events() == []
-

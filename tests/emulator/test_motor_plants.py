@@ -1,11 +1,28 @@
 """Motor plants: Timer1 duty decoding, L298N direction logic, first-order speed, faults, ball."""
+
 import math
 
 import pytest
-
-from emulator_support import (COM1A0, COM1A1, COM1B1, DDRB, DEFAULT_DEADBAND, DEFAULT_NO_LOAD_HZ,
-                              DEFAULT_TAU_S, IN1, IN2, IN3, IN4, OCR1A, PB1, PB2, PORTB, TCCR1A,
-                              TCCR1B, steady_hz)
+from emulator_support import (
+    COM1A0,
+    COM1A1,
+    COM1B1,
+    DDRB,
+    DEFAULT_DEADBAND,
+    DEFAULT_NO_LOAD_HZ,
+    DEFAULT_TAU_S,
+    IN1,
+    IN2,
+    IN3,
+    IN4,
+    OCR1A,
+    PB1,
+    PB2,
+    PORTB,
+    TCCR1A,
+    TCCR1B,
+    steady_hz,
+)
 
 pytestmark = pytest.mark.emulator
 
@@ -22,18 +39,21 @@ def last_duty_event(rig, motor):
     return events[-1]
 
 
-@pytest.mark.parametrize("wgm, top, ocr_a, ocr_b", [
-    (1, None, 64, 200),      # phase correct 8-bit (analogWrite's mode), TOP 0xFF
-    (2, None, 100, 511),     # phase correct 9-bit
-    (3, None, 1000, 1),      # phase correct 10-bit
-    (5, None, 128, 0),       # fast 8-bit
-    (6, None, 300, 150),     # fast 9-bit
-    (7, None, 512, 1023),    # fast 10-bit
-    (8, 1000, 250, 999),     # phase and frequency correct, TOP = ICR1
-    (10, 2000, 1500, 10),    # phase correct, TOP = ICR1
-    (14, 799, 400, 799),     # fast, TOP = ICR1 (20 kHz, 800 steps)
-    (14, 799, 900, 0),       # OCR above TOP: always on
-])
+@pytest.mark.parametrize(
+    "wgm, top, ocr_a, ocr_b",
+    [
+        (1, None, 64, 200),  # phase correct 8-bit (analogWrite's mode), TOP 0xFF
+        (2, None, 100, 511),  # phase correct 9-bit
+        (3, None, 1000, 1),  # phase correct 10-bit
+        (5, None, 128, 0),  # fast 8-bit
+        (6, None, 300, 150),  # fast 9-bit
+        (7, None, 512, 1023),  # fast 10-bit
+        (8, 1000, 250, 999),  # phase and frequency correct, TOP = ICR1
+        (10, 2000, 1500, 10),  # phase correct, TOP = ICR1
+        (14, 799, 400, 799),  # fast, TOP = ICR1 (20 kHz, 800 steps)
+        (14, 799, 900, 0),  # OCR above TOP: always on
+    ],
+)
 def test_duty_is_ocr_over_top_in_every_pwm_mode(probe, rig, wgm, top, ocr_a, ocr_b):
     probe.write(DDRB, PB1 | PB2)
     probe.timer1(wgm, COM1A1 | COM1B1, top=top, ocr_a=ocr_a, ocr_b=ocr_b)
@@ -84,12 +104,15 @@ def test_no_output_without_ddr_or_with_the_timer_stopped(probe, rig):
     assert motors(rig)["a"]["en_duty"] == 0.0
 
 
-@pytest.mark.parametrize("port_d, dir_a, dir_b, duty_a, duty_b", [
-    (IN1 | IN3, "fwd", "fwd", 1.0, 1.0),
-    (IN2 | IN4, "rev", "rev", -1.0, -1.0),
-    (IN1 | IN2 | IN4, "brake", "rev", 0.0, -1.0),
-    (IN3, "brake", "fwd", 0.0, 1.0),   # IN1 = IN2 = low with EN high: brake too
-])
+@pytest.mark.parametrize(
+    "port_d, dir_a, dir_b, duty_a, duty_b",
+    [
+        (IN1 | IN3, "fwd", "fwd", 1.0, 1.0),
+        (IN2 | IN4, "rev", "rev", -1.0, -1.0),
+        (IN1 | IN2 | IN4, "brake", "rev", 0.0, -1.0),
+        (IN3, "brake", "fwd", 0.0, 1.0),  # IN1 = IN2 = low with EN high: brake too
+    ],
+)
 def test_direction_pins_follow_the_l298n_truth_table(probe, rig, port_d, dir_a, dir_b, duty_a, duty_b):
     probe.enable_outputs()
     probe.write(PORTB, PB1 | PB2)
@@ -172,6 +195,7 @@ def test_motor_b_is_weaker_and_mounted_mirrored(probe, rig):
 
 def test_plant_options_change_the_model(make_rig):
     from emulator_support import Probe
+
     rig = make_rig(no_load_hz=(20.0, 10.0), tau=(0.1, 0.5), deadband=(0.0, 0.2))
     probe = Probe(rig.port)
     probe.enable_outputs()
@@ -216,6 +240,7 @@ def test_stalled_shaft_stops_at_once_and_restarts_when_cleared(probe, rig):
 
 def test_ball_pulls_the_spin_frame_speeds_together(make_rig):
     from emulator_support import Probe
+
     k = 4.0
     rig = make_rig(ball=k)
     probe = Probe(rig.port)
@@ -223,7 +248,7 @@ def test_ball_pulls_the_spin_frame_speeds_together(make_rig):
     probe.write(PORTB, PB1)  # only A driven: the ball drags B along, mirrored
     probe.directions(IN1)
     rig.wait_sim(1.0)
-    probe.write(PORTB, 0)    # both coasting now
+    probe.write(PORTB, 0)  # both coasting now
     first = rig.status()
     rig.wait_sim(0.3)
     second = rig.status()

@@ -1,10 +1,10 @@
 """UART0 <-> pty bridge: pyserial at 115200 against the probe sketch, byte timing, noise, unplug."""
+
 import os
 import time
 
 import pytest
 import serial
-
 from emulator_support import Probe
 
 pytestmark = pytest.mark.emulator
@@ -13,7 +13,7 @@ BYTE_S = 17 * 8 * 10 / 16e6  # 8N1 at UBRR0 = 16 with U2X0: 85 us
 
 
 def test_many_echo_lines_arrive_complete_and_in_order(probe, rig):
-    lines = [f"line {i:04d} {'abcdefghijklmnopqrstuvwxyz'[i % 26:]}" for i in range(300)]
+    lines = [f"line {i:04d} {'abcdefghijklmnopqrstuvwxyz'[i % 26 :]}" for i in range(300)]
     for text in lines:
         assert probe.cmd(f"x {text}") == text
     received = probe.received()

@@ -1,4 +1,5 @@
 """Shared pieces of the experiment-workflow tests: private XDG dirs and running `rig` in-process."""
+
 import json
 from pathlib import Path
 
@@ -22,7 +23,8 @@ def xdg(tmp_path, monkeypatch):
 
 def rig(*args):
     """Run `rig ARGS...` in-process as the console script would; returns click's Result."""
-    from spinrig.host.cli import main
+    from spinrig.host.cli.main import main
+
     return CliRunner().invoke(main, [str(a) for a in args], prog_name="rig")
 
 

@@ -1,4 +1,5 @@
 """Drive a real `rig` process through a pseudo-terminal, as an operator at the keyboard would."""
+
 import os
 import re
 import signal
@@ -18,25 +19,34 @@ class PtyOperator:
         import fcntl
         import struct
         import termios
+
         self.master, slave = os.openpty()
         fcntl.ioctl(slave, termios.TIOCSWINSZ, struct.pack("HHHH", 40, cols, 0, 0))
         # A session of its own with the pty as its controlling terminal: Ctrl-C typed on it
         # reaches the process as SIGINT, as in a terminal window.
-        self.proc = subprocess.Popen([str(RIG), *map(str, args)], stdin=slave, stdout=slave, stderr=slave,
-                                     env={**os.environ, **(env or {})}, start_new_session=True, close_fds=True,
-                                     preexec_fn=lambda: fcntl.ioctl(0, termios.TIOCSCTTY, 0))
+        self.proc = subprocess.Popen(
+            [str(RIG), *map(str, args)],
+            stdin=slave,
+            stdout=slave,
+            stderr=slave,
+            env={**os.environ, **(env or {})},
+            start_new_session=True,
+            close_fds=True,
+            preexec_fn=lambda: fcntl.ioctl(0, termios.TIOCSCTTY, 0),
+        )
         os.close(slave)
-        self.screen = b""      # everything the process printed so far
-        self._seen = 0         # how far into `text` expect() has matched
+        self.screen = b""  # everything the process printed so far
+        self._seen = 0  # how far into `text` expect() has matched
 
     def _read(self, timeout):
         import select
+
         ready, _, _ = select.select([self.master], [], [], timeout)
         if not ready:
             return False
         try:
             chunk = os.read(self.master, 65536)
-        except OSError:         # the process exited and closed the pty
+        except OSError:  # the process exited and closed the pty
             return None
         if not chunk:
             return None

@@ -1,22 +1,28 @@
 """`rig report` and `rig calibrate` on the essay's own data: Table 4, Graph 4, the shipped `rig` fit."""
+
 import csv
 import io
 import math
 import tomllib
 
 import pytest
+from experiment_support import one_line_error, rig, rig_json, xdg  # noqa: F401  (fixture)
 
 from spinrig import sim
 from spinrig.sim.datasets import essay_table4, essay_trials, table4_from_trials
 from spinrig.sim.fitting import RIG_FIT
 
-from experiment_support import one_line_error, rig, rig_json, xdg  # noqa: F401  (fixture)
-
 # Table 4 exactly as the essay prints it: average spin, its uncertainty, average distance, its uncertainty
 TABLE4_PRINTED = [
-    ("-12.00", "0.00", "3.542", "0.030"), ("-9.52", "0.72", "3.507", "0.031"), ("-6.95", "0.42", "3.314", "0.093"),
-    ("-4.30", "0.31", "3.381", "0.079"), ("0.00", "0.00", "3.296", "0.019"), ("4.01", "0.27", "3.188", "0.108"),
-    ("6.95", "0.42", "3.124", "0.109"), ("9.52", "0.72", "3.065", "0.046"), ("12.00", "0.00", "2.833", "0.084"),
+    ("-12.00", "0.00", "3.542", "0.030"),
+    ("-9.52", "0.72", "3.507", "0.031"),
+    ("-6.95", "0.42", "3.314", "0.093"),
+    ("-4.30", "0.31", "3.381", "0.079"),
+    ("0.00", "0.00", "3.296", "0.019"),
+    ("4.01", "0.27", "3.188", "0.108"),
+    ("6.95", "0.42", "3.124", "0.109"),
+    ("9.52", "0.72", "3.065", "0.046"),
+    ("12.00", "0.00", "2.833", "0.084"),
 ]
 
 
@@ -31,7 +37,8 @@ def essay(xdg):
 def test_the_imported_essay_session_holds_tables_2_and_3(essay):
     shots = rig_json("session", "export", "essay", "--json")["shots"]
     assert [(s["setting_hz"], s["trial"], s["spin_hz"], s["distance_m"]) for s in shots] == [
-        (t.setting_hz, t.trial, t.spin_hz, t.distance_m) for t in essay_trials()]
+        (t.setting_hz, t.trial, t.spin_hz, t.distance_m) for t in essay_trials()
+    ]
     assert {s["spin_source"] for s in shots} == {"video"}
 
 
@@ -46,7 +53,7 @@ def test_report_json_reproduces_table_4(essay):
         assert row["distance_unc_m"] == pytest.approx(printed.distance_unc_m, abs=0.0006)
         assert row["residual_m"] == pytest.approx(row["distance_m"] - row["predicted_m"], abs=1e-12)
         assert row["predicted_m"] == pytest.approx(sim.predict(row["spin_hz"]).distance_m, abs=1e-9)
-    assert rows[1]["spin_std_hz"] == pytest.approx(0.8256, abs=1e-4)   # sample sd of -10, -8.57, -10
+    assert rows[1]["spin_std_hz"] == pytest.approx(0.8256, abs=1e-4)  # sample sd of -10, -8.57, -10
 
 
 def test_report_text_prints_table_4_digit_for_digit(essay):
@@ -65,7 +72,8 @@ def test_report_csv_and_the_model_options(essay):
     assert len(table) == 9 and float(table[0]["distance_m"]) == pytest.approx(3.5423, abs=1e-4)
     physics = rig_json("report", "essay", "--json", "--profile", "physics", "--model", "roll")
     assert physics[0]["predicted_m"] == pytest.approx(
-        sim.predict(-12.0, profile="physics", model="roll").distance_m, abs=1e-9)
+        sim.predict(-12.0, profile="physics", model="roll").distance_m, abs=1e-9
+    )
     assert "unknown profile 'nope'" in one_line_error(rig("report", "essay", "--profile", "nope"), 2)
     assert "--set" in one_line_error(rig("report", "essay", "--set", "mu=abc"), 2)
     assert "model must be one of" in one_line_error(rig("report", "essay", "--compare", "bounce"), 2)
@@ -101,15 +109,18 @@ def test_calibrate_on_the_essay_reproduces_the_shipped_rig_profile(essay):
     assert "correlation" in text
 
 
-@pytest.mark.parametrize("args, fragment", [
-    (["--fit", "mu,e_y,launch_vy_per_hz"], "do not determine e_y"),
-    (["--fit", "e_x"], "e_x does not change the predicted distance"),
-    (["--fit", "mu,wobble"], "unknown parameter wobble"),
-    (["--fit", "mu,mu"], "twice"),
-    (["--save-profile", "rig"], "built-in profile"),
-    (["--save-profile", "bad/name"], "profile name"),
-    (["--fit", "mu", "--set", "mu=0.3"], "mu cannot be both fitted (--fit) and held (--set)"),
-])
+@pytest.mark.parametrize(
+    "args, fragment",
+    [
+        (["--fit", "mu,e_y,launch_vy_per_hz"], "do not determine e_y"),
+        (["--fit", "e_x"], "e_x does not change the predicted distance"),
+        (["--fit", "mu,wobble"], "unknown parameter wobble"),
+        (["--fit", "mu,mu"], "twice"),
+        (["--save-profile", "rig"], "built-in profile"),
+        (["--save-profile", "bad/name"], "profile name"),
+        (["--fit", "mu", "--set", "mu=0.3"], "mu cannot be both fitted (--fit) and held (--set)"),
+    ],
+)
 def test_calibrate_refuses_what_the_data_cannot_determine(essay, args, fragment):
     line = one_line_error(rig("calibrate", "essay", *args), 2)
     assert fragment in line and line.startswith("rig calibrate")
@@ -139,7 +150,8 @@ def test_a_saved_profile_records_its_provenance_and_works_with_every_profile_opt
     assert len(rig_json("table", "--profile", "court1", "--json")) == 17
     assert rig_json("aim", "3.3", "--profile", "court1", "--json")["spins_hz"]
     assert rig_json("report", "essay", "--json", "--profile", "court1")[0]["predicted_m"] == pytest.approx(
-        rig_json("report", "essay", "--json")[0]["predicted_m"], abs=1e-6)
+        rig_json("report", "essay", "--json")[0]["predicted_m"], abs=1e-6
+    )
     again = rig("calibrate", "essay", "--save-profile", "court1")
     assert again.exit_code == 0 and "replaced the earlier profile court1" in again.stdout, "never silently"
 

@@ -1,11 +1,11 @@
 """`rig session new/list/show/export/import` and `rig measure`: parsing, output, files, exit codes."""
+
 import json
 
 import pytest
-
-from spinrig.host.session_db import ShotLog
-
 from experiment_support import one_line_error, rig, rig_json, xdg  # noqa: F401  (fixture)
+
+from spinrig.host.experiment.shotlog import ShotLog
 
 
 def test_new_plans_every_setting_times_trials_and_show_lists_the_plan(xdg):
@@ -23,21 +23,36 @@ def test_new_plans_every_setting_times_trials_and_show_lists_the_plan(xdg):
 def test_random_order_stores_its_seed_and_replays_it(xdg):
     first = rig_json("--json", "session", "new", "a", "--spins", "-7,0,7", "--trials", "2", "--order", "random")
     assert isinstance(first["seed"], int)
-    rig_json("--json", "session", "new", "b", "--spins", "-7,0,7", "--trials", "2", "--order", "random",
-             "--seed", str(first["seed"]))
+    rig_json(
+        "--json",
+        "session",
+        "new",
+        "b",
+        "--spins",
+        "-7,0,7",
+        "--trials",
+        "2",
+        "--order",
+        "random",
+        "--seed",
+        str(first["seed"]),
+    )
     plans = [[(p["setting_hz"], p["trial"]) for p in rig_json("session", "show", n, "--json")["plan"]] for n in "ab"]
     assert plans[0] == plans[1]
     assert sorted(plans[0]) == [(-7, 1), (-7, 2), (0, 1), (0, 2), (7, 1), (7, 2)]
 
 
-@pytest.mark.parametrize("args, fragment", [
-    (["--spins", "-12,abc"], "abc"),
-    (["--spins", "-12,99"], "between -16 and 16"),
-    (["--spins", "-12,,4"], "separated by commas"),
-    (["--spins", "4,4"], "twice"),
-    (["--spins", "4", "--trials", "0"], "--trials"),
-    (["--spins", "4", "--order", "shuffled"], "--order"),
-])
+@pytest.mark.parametrize(
+    "args, fragment",
+    [
+        (["--spins", "-12,abc"], "abc"),
+        (["--spins", "-12,99"], "between -16 and 16"),
+        (["--spins", "-12,,4"], "separated by commas"),
+        (["--spins", "4,4"], "twice"),
+        (["--spins", "4", "--trials", "0"], "--trials"),
+        (["--spins", "4", "--order", "shuffled"], "--order"),
+    ],
+)
 def test_new_refuses_bad_plans_with_one_line_and_exit_2(xdg, args, fragment):
     line = one_line_error(rig("session", "new", "bad", *args), 2)
     assert fragment in line and "rig session new" in line
@@ -56,8 +71,16 @@ def _measured_session(name="m"):
     with ShotLog() as log:
         s = log.session(name)
         for slot, spin, dist in zip(log.plan(s), (-10.1, -9.9, 10.0, 9.8), (3.49, 3.51, 3.02, 3.06)):
-            shot = log.record_firing(s, slot, target_hz=slot.setting_hz, motor_a_hz=spin, motor_b_hz=spin,
-                                     valve_ms=0, device_shot=slot.position + 1, predicted_m=3.2)
+            shot = log.record_firing(
+                s,
+                slot,
+                target_hz=slot.setting_hz,
+                motor_a_hz=spin,
+                motor_b_hz=spin,
+                valve_ms=0,
+                device_shot=slot.position + 1,
+                predicted_m=3.2,
+            )
             log.record_measurement(shot, distance_m=dist, spin_hz=spin, spin_source="motors", entry=f"{dist}")
         log.record_skip(s, log.plan(s)[0], note="extra record kept for the audit trail")
 
@@ -86,16 +109,23 @@ def test_export_csv_then_import_keeps_the_measurements(xdg, tmp_path):
     assert imported.exit_code == 0, imported.stderr
     shots = rig_json("session", "export", "fromcsv", "--json")["shots"]
     assert [(s["setting_hz"], s["trial"], s["status"], s["spin_hz"], s["distance_m"]) for s in shots] == [
-        (-10, 1, "ok", -10.1, 3.49), (-10, 2, "ok", -9.9, 3.51), (10, 1, "ok", 10.0, 3.02), (10, 2, "ok", 9.8, 3.06),
-        (-10, 1, "skipped", None, None)]
+        (-10, 1, "ok", -10.1, 3.49),
+        (-10, 2, "ok", -9.9, 3.51),
+        (10, 1, "ok", 10.0, 3.02),
+        (10, 2, "ok", 9.8, 3.06),
+        (-10, 1, "skipped", None, None),
+    ]
 
 
-@pytest.mark.parametrize("row, fragment", [
-    ("4,1,abc", "distance_m = 'abc' is not a number"),
-    ("4,1,-3.2", "not a distance"),
-    ("40,1,3.2", "out of range"),
-    ("4,1,", "needs distance_m"),
-])
+@pytest.mark.parametrize(
+    "row, fragment",
+    [
+        ("4,1,abc", "distance_m = 'abc' is not a number"),
+        ("4,1,-3.2", "not a distance"),
+        ("40,1,3.2", "out of range"),
+        ("4,1,", "needs distance_m"),
+    ],
+)
 def test_import_refuses_bad_rows_naming_the_line_and_stores_nothing(xdg, tmp_path, row, fragment):
     path = tmp_path / "bad.csv"
     path.write_text(f"setting_hz,trial,distance_m\n4,2,3.1\n{row}\n")
@@ -133,8 +163,13 @@ def test_db_option_and_env_choose_the_log_file(xdg, tmp_path, monkeypatch):
 
 def test_reading_commands_never_create_a_log_behind_a_mistyped_db(xdg, tmp_path):
     typo = tmp_path / "nowhere" / "shots.sqlte3"
-    for args in (["session", "list"], ["session", "show", "x"], ["report", "x"], ["calibrate", "x"],
-                 ["session", "export", "x"]):
+    for args in (
+        ["session", "list"],
+        ["session", "show", "x"],
+        ["report", "x"],
+        ["calibrate", "x"],
+        ["session", "export", "x"],
+    ):
         line = one_line_error(rig(*args, "--db", str(typo)), 2)
         assert f"no shot log at {typo}" in line and "--db" in line, args
     assert not typo.parent.exists()
@@ -143,13 +178,16 @@ def test_reading_commands_never_create_a_log_behind_a_mistyped_db(xdg, tmp_path)
     assert "no sessions yet" in one_line_error(rig("report", "essay"), 2) and not default.exists()
 
 
-@pytest.mark.parametrize("args, expected", [
-    (["--frames", "24"], 10.0),
-    (["--frames", "6", "--per", "quarter"], 10.0),
-    (["--frames", "28"], 240 / 28),
-    (["--frames", "14", "--per", "quarter", "--backspin"], -240 / 56),
-    (["--frames", "12", "--fps", "120"], 10.0),
-])
+@pytest.mark.parametrize(
+    "args, expected",
+    [
+        (["--frames", "24"], 10.0),
+        (["--frames", "6", "--per", "quarter"], 10.0),
+        (["--frames", "28"], 240 / 28),
+        (["--frames", "14", "--per", "quarter", "--backspin"], -240 / 56),
+        (["--frames", "12", "--fps", "120"], 10.0),
+    ],
+)
 def test_measure_spin_is_fps_over_frames(xdg, args, expected):
     assert rig_json("--json", "measure", "spin", *args)["spin_hz"] == pytest.approx(expected)
 
@@ -160,17 +198,20 @@ def test_measure_spin_reproduces_the_essays_video_spins(xdg):
 
 
 def test_measure_distance_scales_pixels_by_the_ruler(xdg):
-    assert rig_json("--json", "measure", "distance", "--pixels", "1490", "--ruler-pixels", "45")["distance_m"] \
-        == pytest.approx(3.3111, abs=1e-4)
-    assert rig_json("--json", "measure", "distance", "--pixels", "1490", "--ruler-pixels", "90",
-                    "--ruler-m", "0.2")["distance_m"] == pytest.approx(3.3111, abs=1e-4)
+    assert rig_json("--json", "measure", "distance", "--pixels", "1490", "--ruler-pixels", "45")[
+        "distance_m"
+    ] == pytest.approx(3.3111, abs=1e-4)
+    assert rig_json("--json", "measure", "distance", "--pixels", "1490", "--ruler-pixels", "90", "--ruler-m", "0.2")[
+        "distance_m"
+    ] == pytest.approx(3.3111, abs=1e-4)
     assert "--ruler-pixels" in one_line_error(rig("measure", "distance", "--pixels", "9", "--ruler-pixels", "0"), 2)
     assert "--frames" in one_line_error(rig("measure", "spin", "--frames", "-3"), 2)
 
 
 def test_a_second_run_of_the_same_session_is_refused_while_one_holds_it(xdg):
-    from spinrig.host.campaign import run_lock
-    from spinrig.host.session_db import default_db_path
+    from spinrig.host.experiment.campaign import run_lock
+    from spinrig.host.experiment.shotlog import default_db_path
+
     rig_json("--json", "session", "new", "busy", "--spins", "4")
     with run_lock(default_db_path(), "busy"):
         line = one_line_error(rig("--port", "loop://", "session", "run", "busy"), 2)
@@ -180,7 +221,7 @@ def test_a_second_run_of_the_same_session_is_refused_while_one_holds_it(xdg):
 def test_an_inconsistent_document_is_refused_whole(xdg, tmp_path):
     _measured_session()
     doc = rig_json("session", "export", "m", "--json")
-    doc["shots"][2]["setting_hz"] = 4.0          # a shot at a setting the plan does not have
+    doc["shots"][2]["setting_hz"] = 4.0  # a shot at a setting the plan does not have
     path = tmp_path / "broken.json"
     path.write_text(json.dumps(doc))
     assert "not in the plan" in one_line_error(rig("session", "import", path, "--name", "copy"), 2)

@@ -3,16 +3,16 @@
 The emulated rig has no valve fitted (the firmware's default valve_pin = 0), so every shot goes
 through the manual-valve prompt, as on the essay's rig with its hand-operated valve.
 """
+
 import json
 import sqlite3
 
 import pytest
-
-from spinrig.host.emulator import default_binary
-from spinrig.host.session_db import ShotLog, default_db_path
-
 from experiment_support import rig, rig_json, xdg  # noqa: F401  (fixture)
 from pty_operator import PtyOperator
+
+from spinrig.host.emulator.harness import default_binary
+from spinrig.host.experiment.shotlog import ShotLog, default_db_path
 
 pytestmark = pytest.mark.emulator
 
@@ -123,8 +123,12 @@ def test_a_campaign_runs_end_to_end_refusing_bad_entries_at_every_prompt(campaig
     statuses = [(s.setting_hz, s.trial, s.status) for s in shots()]
     assert statuses == [(-10, 1, "ok"), (-10, 2, "ok"), (10, 1, "redone"), (10, 1, "ok"), (10, 2, "skipped")]
     first, second, redone, third, _ = shots()
-    assert (first.distance_m, first.first_bounce_m, first.spin_hz, first.spin_source) == \
-        (pytest.approx(1560 / 45 * 0.1), 2.41, -10.0, "video")
+    assert (first.distance_m, first.first_bounce_m, first.spin_hz, first.spin_source) == (
+        pytest.approx(1560 / 45 * 0.1),
+        2.41,
+        -10.0,
+        "video",
+    )
     assert first.entry == "px:1560/ruler:45; 1st 2.41; spin frames:6x4"
     assert first.valve_ms == 0 and first.valve_opened_at and abs(first.motor_a_hz + 10) < 0.2
     assert second.spin_source == "motors" and second.first_bounce_m is None
@@ -187,7 +191,9 @@ def test_kill_9_mid_session_loses_nothing_recorded_and_resume_neither_loses_nor_
     finally:
         op.close()
     assert [(s.id, s.setting_hz, s.trial, s.distance_m) for s in shots("ok")] == [
-        (done[0].id, -10, 1, 3.5), (fired_id, -10, 2, 3.47)]
+        (done[0].id, -10, 1, 3.5),
+        (fired_id, -10, 2, 3.47),
+    ]
     assert shots("pending") == []
 
     # run 3: the campaign completes from where it stopped
@@ -204,7 +210,11 @@ def test_kill_9_mid_session_loses_nothing_recorded_and_resume_neither_loses_nor_
         op.close()
     everything = shots()
     assert [(s.setting_hz, s.trial, s.status) for s in everything] == [
-        (-10, 1, "ok"), (-10, 2, "ok"), (10, 1, "ok"), (10, 2, "ok")], "a shot was lost or duplicated"
+        (-10, 1, "ok"),
+        (-10, 2, "ok"),
+        (10, 1, "ok"),
+        (10, 2, "ok"),
+    ], "a shot was lost or duplicated"
     assert [s.distance_m for s in everything] == [3.5, 3.47, 3.02, 3.04]
     db = sqlite3.connect(default_db_path())
     assert db.execute("PRAGMA integrity_check").fetchone()[0] == "ok"
@@ -235,38 +245,73 @@ def test_quit_and_ctrl_c_keep_a_fired_shot_for_the_next_run(campaign):
 
 def test_piped_answers_work_without_a_terminal_and_keep_spinning_leaves_the_motors_on(campaign):
     import subprocess
+
     from pty_operator import RIG
-    answers = "\n".join(["", "f", "y", "", "3.45", "", "",          # shot 1: defaults
-                          "", "f", "y", "", "-2", "3.5", "2.4", "frames:24",   # shot 2: one refusal
-                          "q"]) + "\n"
-    done = subprocess.run([RIG, "--port", "emu://", "session", "run", "court", "--keep-spinning"], input=answers,
-                          capture_output=True, text=True, timeout=120)
+
+    answers = (
+        "\n".join(
+            [
+                "",
+                "f",
+                "y",
+                "",
+                "3.45",
+                "",
+                "",  # shot 1: defaults
+                "",
+                "f",
+                "y",
+                "",
+                "-2",
+                "3.5",
+                "2.4",
+                "frames:24",  # shot 2: one refusal
+                "q",
+            ]
+        )
+        + "\n"
+    )
+    done = subprocess.run(
+        [RIG, "--port", "emu://", "session", "run", "court", "--keep-spinning"],
+        input=answers,
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
     assert done.returncode == 0, done.stderr
     assert "motors stopped while you measure" not in done.stdout + done.stderr
     assert "refused: distance cannot be negative" in done.stderr
     assert [(s.setting_hz, s.trial, s.distance_m, s.spin_source) for s in shots()] == [
-        (-10, 1, 3.45, "motors"), (-10, 2, 3.5, "video")]
+        (-10, 1, 3.45, "motors"),
+        (-10, 2, 3.5, "video"),
+    ]
     assert "stopped: 2 of 4 measured" in done.stdout
 
 
 def test_a_calibrated_profile_predicts_for_rig_spin(xdg, firmware_elf, tmp_path):
     path = tmp_path / "court.csv"
-    path.write_text("setting_hz,trial,distance_m\n" + "".join(
-        f"{hz},{t},{d}\n" for hz, d in ((-10, 3.9), (0, 3.6), (10, 3.3)) for t in (1, 2)))
+    path.write_text(
+        "setting_hz,trial,distance_m\n"
+        + "".join(f"{hz},{t},{d}\n" for hz, d in ((-10, 3.9), (0, 3.6), (10, 3.3)) for t in (1, 2))
+    )
     assert rig("session", "import", path).exit_code == 0
     assert rig("calibrate", "court", "--save-profile", "court-fit").exit_code == 0
     spun = rig_json("--json", "--port", "emu://", "spin", "4", "--until-ready", "--profile", "court-fit")
     from spinrig import sim
+
     measured = sum(spun["measured_hz"]) / 2
     assert spun["ready"] is True
-    assert spun["predicted_distance_m"] == pytest.approx(sim.predict(measured, profile="court-fit").distance_m, abs=0.01)
+    assert spun["predicted_distance_m"] == pytest.approx(
+        sim.predict(measured, profile="court-fit").distance_m, abs=0.01
+    )
     assert abs(spun["predicted_distance_m"] - sim.predict(measured).distance_m) > 0.1, "the profile was not used"
 
 
 def test_with_a_fitted_valve_the_firing_is_logged_while_the_valve_is_still_open(xdg, firmware_elf, tmp_path):
     """A kill -9 during the valve pulse must not lose the ball that flew; the pulse itself is
     never cut short by the STOP that follows the shot."""
-    from spinrig.host.emulator import Emulator
+    from spinrig.host.emulator.harness import Emulator
+
     pulse_ms = 2000
     with Emulator(firmware_elf, eeprom=tmp_path / "eeprom.bin", ppr=20, speed=1.0) as emu:
         for key, value in (("valve_pin", 8), ("valve_ms", pulse_ms)):

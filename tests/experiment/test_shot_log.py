@@ -1,12 +1,12 @@
 """The SQLite shot log: schema, migrations, refusing bad files, durable per-shot transactions."""
+
 import sqlite3
 
 import pytest
-
-from spinrig.host import campaign
-from spinrig.host.session_db import APPLICATION_ID, SCHEMA_VERSION, ShotLog, ShotLogError, default_db_path
-
 from experiment_support import FIXTURES, xdg  # noqa: F401  (fixture)
+
+import spinrig.host.experiment.campaign as campaign
+from spinrig.host.experiment.shotlog import APPLICATION_ID, SCHEMA_VERSION, ShotLog, ShotLogError, default_db_path
 
 
 def _new_session(log, name="s", spins=(-10.0, 10.0), trials=2, order="as-given", seed=None):
@@ -15,8 +15,9 @@ def _new_session(log, name="s", spins=(-10.0, 10.0), trials=2, order="as-given",
 
 
 def _fire(log, session, slot, a=10.0):
-    return log.record_firing(session, slot, target_hz=slot.setting_hz, motor_a_hz=a, motor_b_hz=a,
-                             valve_ms=0, device_shot=1, predicted_m=3.0)
+    return log.record_firing(
+        session, slot, target_hz=slot.setting_hz, motor_a_hz=a, motor_b_hz=a, valve_ms=0, device_shot=1, predicted_m=3.0
+    )
 
 
 def test_a_new_log_lives_in_the_xdg_data_dir_in_wal_mode_at_the_current_schema(xdg):
@@ -39,11 +40,14 @@ def test_v1_file_migrates_keeping_every_shot_and_building_the_plan(tmp_path):
         assert [(x.setting_hz, x.trial) for x in log.plan(s)] == [(-10, 1), (-10, 2), (7, 1), (7, 2)]
         shots = log.shots(s)
         assert [(x.position, x.status, x.spin_hz, x.spin_source, x.distance_m) for x in shots] == [
-            (0, "ok", -10.0, "video", 3.495), (1, "ok", -8.57, "video", 3.543), (2, "ok", 7.0, "setting", 2.987)]
+            (0, "ok", -10.0, "video", 3.495),
+            (1, "ok", -8.57, "video", 3.543),
+            (2, "ok", 7.0, "setting", 2.987),
+        ]
         assert shots[0].recorded_at == shots[0].entered_at == "2024-03-02T10:20:11.000Z"
         todo = campaign.progress(log, s).open_slots()
         assert [(x.setting_hz, x.trial) for x in todo] == [(7.0, 2)]
-    with ShotLog(path) as again:   # a migrated file opens as current without change
+    with ShotLog(path) as again:  # a migrated file opens as current without change
         assert len(again.shots(again.session("court-march"))) == 3
 
 
@@ -72,7 +76,7 @@ def test_a_damaged_file_is_refused_never_reset(tmp_path):
     with ShotLog(path) as log:
         _new_session(log)
     data = bytearray(path.read_bytes())
-    data[:16] = b"garbage-garbage!"            # the SQLite header
+    data[:16] = b"garbage-garbage!"  # the SQLite header
     path.write_bytes(bytes(data))
     _assert_refused_untouched(path, "not a readable spinrig shot log", "untouched")
     text = tmp_path / "notes.sqlite3"
@@ -101,7 +105,7 @@ def test_a_fired_shot_is_committed_before_its_measurement(tmp_path):
         p = campaign.progress(log, s)
         assert list(p.pending) == [0] and p.open_slots()[0] == slot
         log.record_measurement(shot_id, distance_m=3.4, spin_hz=-9.98, spin_source="motors", entry="3.4")
-        with pytest.raises(ShotLogError):   # a shot is measured once
+        with pytest.raises(ShotLogError):  # a shot is measured once
             log.record_measurement(shot_id, distance_m=3.5, spin_hz=-9.98, spin_source="motors")
         p = campaign.progress(log, s)
         assert list(p.done) == [0] and not p.pending
@@ -125,11 +129,18 @@ def test_redo_keeps_the_discarded_firing_and_reopens_the_slot_skip_closes_it(tmp
 def test_a_failing_import_leaves_nothing_half_written(tmp_path):
     with ShotLog(tmp_path / "log.sqlite3") as log:
         slots = campaign.plan_slots([-10.0], 1)
-        good = {"setting_hz": -10.0, "trial": 1, "status": "ok", "distance_m": 3.3, "spin_hz": -10.0,
-                "spin_source": "video"}
+        good = {
+            "setting_hz": -10.0,
+            "trial": 1,
+            "status": "ok",
+            "distance_m": 3.3,
+            "spin_hz": -10.0,
+            "spin_source": "video",
+        }
         with pytest.raises(ShotLogError, match="not in the plan"):
-            log.create_session("s", slots, spins=[-10.0], trials=1, order_mode="as-given",
-                               shots=[good, {**good, "setting_hz": 4.0}])
+            log.create_session(
+                "s", slots, spins=[-10.0], trials=1, order_mode="as-given", shots=[good, {**good, "setting_hz": 4.0}]
+            )
         with pytest.raises(ShotLogError, match="inconsistent"):
             log.create_session("s", slots + slots, spins=[-10.0], trials=1, order_mode="as-given")
         assert log.session_names() == []
@@ -162,10 +173,13 @@ def test_the_done_line_counts_in_words(tmp_path):
     with ShotLog(tmp_path / "log.sqlite3") as log:
         one = _new_session(log, "one", spins=(4.0,), trials=1)
         log.record_measurement(_fire(log, one, log.plan(one)[0]), distance_m=3.2, spin_hz=4, spin_source="motors")
-        assert campaign.done_line("one", campaign.progress(log, one)) == \
-            "the only shot of one is done (1 measured, 0 skipped): rig report one"
+        assert (
+            campaign.done_line("one", campaign.progress(log, one))
+            == "the only shot of one is done (1 measured, 0 skipped): rig report one"
+        )
         many = _new_session(log, "many")
         for slot in log.plan(many):
             log.record_skip(many, slot, note="skipped by operator")
         assert campaign.done_line("many", campaign.progress(log, many)).startswith(
-            "all 4 shots of many are done (0 measured, 4 skipped)")
+            "all 4 shots of many are done (0 measured, 4 skipped)"
+        )

@@ -10,6 +10,7 @@ loop_hz                control rate: 1 / median interval between duty updates wh
                        limiter ramps (each control tick writes a new duty there)
 flash_bytes, ram_bytes the image's .text + .data and static .data + .bss
 """
+
 from __future__ import annotations
 
 import json
@@ -23,8 +24,9 @@ from pathlib import Path
 sys.path.insert(0, str(Path(__file__).parent))
 
 from emulated_rig import EmulatedRig  # noqa: E402
+
 from spinrig import protocol as P  # noqa: E402
-from spinrig.host.emulator import default_elf  # noqa: E402
+from spinrig.host.emulator.harness import default_elf  # noqa: E402
 
 TARGET_HZ = 10.0
 PINGS = 60
@@ -33,8 +35,9 @@ BITS_PER_BYTE = 10  # 8N1
 
 def image_size(elf: Path) -> tuple[int, int]:
     sections = {}
-    for line in subprocess.run(["avr-size", "-A", "-d", str(elf)], capture_output=True, text=True,
-                               check=True).stdout.splitlines():
+    for line in subprocess.run(
+        ["avr-size", "-A", "-d", str(elf)], capture_output=True, text=True, check=True
+    ).stdout.splitlines():
         parts = line.split()
         if len(parts) >= 2 and parts[1].isdigit():
             sections[parts[0]] = int(parts[1])
@@ -72,16 +75,16 @@ def spin_up(rig: EmulatedRig) -> dict:
         rig.emu.wait_sim(0.01)
         status = rig.emu.status()
         samples.append((status["t"], status["motors"]["a"]["spin_hz"], status["motors"]["b"]["spin_hz"]))
-        if ready_seen is None and any(m.name == "STATE" and m["state"] == P.STATES.value("READY")
-                                      for m in rig.drain()):
+        if ready_seen is None and any(m.name == "STATE" and m["state"] == P.STATES.value("READY") for m in rig.drain()):
             ready_seen = status["t"]
         if samples[-1][0] - samples[0][0] > 10:
             raise SystemExit("bench-firmware: no READY within 10 s")
     rig.emu.trace(False)
     events = rig.emu.drain_events()
     spin_at = next(t for t, m in frame_times(events, "rx") if m.name == "SPIN")
-    ready_at = next(t for t, m in frame_times(events, "tx")
-                    if m.name == "STATE" and m["state"] == P.STATES.value("READY"))
+    ready_at = next(
+        t for t, m in frame_times(events, "tx") if m.name == "STATE" and m["state"] == P.STATES.value("READY")
+    )
     after = [(a, b) for t, a, b in samples if ready_at <= t <= ready_at + 2.0]
     errors = [((v - TARGET_HZ) / TARGET_HZ) ** 2 for pair in after for v in pair]
     peak = max(max(a, b) for _, a, b in samples)
@@ -148,8 +151,16 @@ def main() -> int:
         finally:
             rig.close()
     result.update(flash_bytes=flash, ram_bytes=ram)
-    order = ["time_to_ready_s", "steady_state_error_pct", "overshoot_pct", "lease_stop_ms",
-             "ack_latency_ratio", "loop_hz", "flash_bytes", "ram_bytes"]
+    order = [
+        "time_to_ready_s",
+        "steady_state_error_pct",
+        "overshoot_pct",
+        "lease_stop_ms",
+        "ack_latency_ratio",
+        "loop_hz",
+        "flash_bytes",
+        "ram_bytes",
+    ]
     for key in order:
         print(f"{key:24s} {result[key]}")
     print(json.dumps({key: result[key] for key in order}))

@@ -1,4 +1,5 @@
 """Fixtures for the firmware tests that run the real image in the emulated rig."""
+
 from __future__ import annotations
 
 import sys
@@ -9,7 +10,8 @@ import pytest
 sys.path.insert(0, str(Path(__file__).parent))
 
 from emulated_rig import EmulatedRig  # noqa: E402
-from spinrig.host.emulator import default_binary  # noqa: E402
+
+from spinrig.host.emulator.harness import default_binary  # noqa: E402
 
 
 @pytest.fixture(scope="module")

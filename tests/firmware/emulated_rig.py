@@ -1,5 +1,6 @@
 """The emulated rig as the firmware tests drive it: the real image in the simavr harness
 (`emu://`), the host client on its pty, and waits measured in simulated time."""
+
 from __future__ import annotations
 
 import contextlib
@@ -8,9 +9,9 @@ from pathlib import Path
 
 import serial
 
+import spinrig.host.emulator.harness as emulator_module
 from spinrig import protocol as P
-from spinrig.host import emulator as emulator_module
-from spinrig.host.client import Client
+from spinrig.host.device.client import Client
 
 MOTORS = ("a", "b")
 
@@ -21,8 +22,9 @@ class EmulatedRig:
     def __init__(self, eeprom: Path, ppr: int = 20, **plant):
         emulator_module.register()
         options = "".join(f"&{key}={value}" for key, value in plant.items())
-        self.port = serial.serial_for_url(f"emu://?ppr={ppr}&speed=1&eeprom={eeprom}{options}",
-                                          baudrate=P.BAUD, timeout=0.05)
+        self.port = serial.serial_for_url(
+            f"emu://?ppr={ppr}&speed=1&eeprom={eeprom}{options}", baudrate=P.BAUD, timeout=0.05
+        )
         self.emu = self.port.emulator
         self.client: Client | None = None
         self.connect()

@@ -1,5 +1,6 @@
 """Native unit tests of the firmware's portable core: firmware/core built with gcc against
 tests/firmware/native (a memory-backed board, simulated motors), one pytest case per C test."""
+
 import subprocess
 from pathlib import Path
 
@@ -11,8 +12,7 @@ BUILD_FAILED = "build-of-core_tests"
 
 
 def _build() -> subprocess.CompletedProcess:
-    return subprocess.run(["make", "-s", "firmware-native"], cwd=ROOT, capture_output=True, text=True,
-                          timeout=300)
+    return subprocess.run(["make", "-s", "firmware-native"], cwd=ROOT, capture_output=True, text=True, timeout=300)
 
 
 def pytest_generate_tests(metafunc):

@@ -1,17 +1,17 @@
 """The real firmware behind the Uno's bootloader (optiboot 4.4, built from arduino-core-avr's
 source by `make emulator`), as it runs on a board flashed over USB: the reset cause the
 bootloader hides, the LED it blinks, and the time it holds the board after a reset."""
+
+import pytest
 import serial
 
 from spinrig import protocol as P
-from spinrig.host.client import Client
-from spinrig.host.emulator import Emulator, default_bootloader
-
-import pytest
+from spinrig.host.device.client import Client
+from spinrig.host.emulator.harness import Emulator, default_bootloader
 
 pytestmark = pytest.mark.emulator
 
-LED_START_FLASHES = 3          # optiboot's build flag (firmware/emulator/emulator.mk)
+LED_START_FLASHES = 3  # optiboot's build flag (firmware/emulator/emulator.mk)
 
 
 @pytest.fixture(scope="module")
@@ -54,7 +54,7 @@ def test_after_an_external_reset_the_bootloader_blinks_d13_then_starts_the_firmw
     after = emu.status()
     led = after["gpio"]["13"]
     assert led["pulses"] == led_pulses + LED_START_FLASHES, "why the valve is never on D13"
-    assert all(t_reset <= t <= t_firmware for t, _ in led["edges"][-2 * LED_START_FLASHES:])
+    assert all(t_reset <= t <= t_firmware for t, _ in led["edges"][-2 * LED_START_FLASHES :])
     assert client.hello().protocol == P.PROTOCOL_VERSION
     assert after["uart"]["autoresets"] == 0, "protocol frames never look like avrdude's GET_SYNC"
 

@@ -1,13 +1,14 @@
 """The real firmware's serial link and EEPROM in the emulated rig: config persistence, CRC
 fallback, line noise, reset cause and boot counter."""
+
 import contextlib
 
 import pytest
 import serial
 
 from spinrig import protocol as P
-from spinrig.host.client import Client
-from spinrig.host.emulator import Emulator
+from spinrig.host.device.client import Client
+from spinrig.host.emulator.harness import Emulator
 
 pytestmark = pytest.mark.emulator
 
@@ -92,7 +93,7 @@ def test_the_firmware_reads_a_saturated_line_in_time_while_it_saves_spins_and_re
     assert uart["noise_pending"] == 0 and uart["rx_late"] == late
     assert rig.client.counters()["rx_dropped"] == 0
     rig.client.stop()
-    rig.emu.wait_sim(0.5)   # STOP ramps the duty down through the slew limit
+    rig.emu.wait_sim(0.5)  # STOP ramps the duty down through the slew limit
     rig.client.config_reset()
     rig.client.config_save()
 

@@ -1,4 +1,5 @@
 """Open loop (no encoders fitted, enc_ppr = 0) on the real firmware in the emulated rig."""
+
 import pytest
 
 from spinrig import protocol as P

@@ -1,8 +1,9 @@
 """Safety of the real firmware in the emulated rig: FIRE interlock, valve pulse, lease, faults, E-stop."""
+
 import pytest
 
 from spinrig import protocol as P
-from spinrig.host.client import NakError
+from spinrig.host.device.client import NakError
 
 pytestmark = pytest.mark.emulator
 
@@ -176,8 +177,11 @@ def test_estop_byte_mid_frame_stops_at_once_and_latches(rig):
         rig.emu.trace(False)
         replies = [m for m in decoder.feed(port.read(4096)) if m.kind in ("ack", "nak")]
     events = rig.emu.drain_events()
-    estop_at = next(e["t_end"] for e in events if e["ev"] == "rx" and "18" in
-                    [e["hex"][i:i + 2] for i in range(0, len(e["hex"]), 2)])
+    estop_at = next(
+        e["t_end"]
+        for e in events
+        if e["ev"] == "rx" and "18" in [e["hex"][i : i + 2] for i in range(0, len(e["hex"]), 2)]
+    )
     cuts = {e["motor"]: e["t"] for e in events if e["ev"] == "duty" and e["duty"] == 0}
     assert set(cuts) == {"a", "b"}
     assert all(0 <= t - estop_at < 0.002 for t in cuts.values()), "not acted on at once"

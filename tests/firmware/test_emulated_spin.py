@@ -1,4 +1,5 @@
 """Spin control of the real firmware in the emulated rig: spin-up, READY, drift, reversal."""
+
 import pytest
 
 from spinrig import protocol as P

@@ -1,11 +1,12 @@
 """Fixtures for the `rig` CLI tests: an isolated environment, a CliRunner, fake USB port listings, a terminal."""
+
 import os
 import pty
 
 import pytest
 from click.testing import CliRunner
 
-from spinrig.host.cli import cli
+from spinrig.host.cli.main import cli
 
 
 @pytest.fixture(autouse=True)
@@ -30,8 +31,10 @@ def rig():
 @pytest.fixture
 def fake_ports(mocker):
     """Replace the OS port listing (the one truly external part) with the given entries."""
+
     def install(*entries):
         return mocker.patch("serial.tools.list_ports.comports", return_value=list(entries))
+
     return install
 
 
@@ -41,12 +44,13 @@ def emulated_rig(firmware_elf, tmp_path):
 
     Tests use it where they must see the motors after `rig` has gone (the emulator outlives it).
     """
-    from spinrig.host.emulator import Emulator
+    from spinrig.host.emulator.harness import Emulator
 
     def start(**options):
         emu = Emulator(firmware_elf, eeprom=tmp_path / "eeprom.bin", **options).start()
         started.append(emu)
         return emu
+
     started = []
     yield start
     for emu in started:

@@ -1,4 +1,5 @@
 """Helpers shared by the `rig` CLI tests."""
+
 import sys
 from pathlib import Path
 
@@ -8,7 +9,7 @@ from serial.tools.list_ports_common import ListPortInfo
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "client"))
 from client_support import ScriptedDevice  # noqa: E402,F401  (re-exported for the host tests)
 
-TEL_PERIOD_S = 0.1        # the firmware's default telemetry rate: `rig` waits for a first frame
+TEL_PERIOD_S = 0.1  # the firmware's default telemetry rate: `rig` waits for a first frame
 
 
 def scripted_rig(handlers=None, **options):
@@ -32,6 +33,7 @@ ANSI = __import__("re").compile(r"\x1b\[[0-9;?]*[A-Za-z]")
 def rig_environment(cache_dir):
     """The environment of a `rig` child process: no RIG_* from outside, emu:// EEPROM in cache_dir."""
     import os
+
     env = {k: v for k, v in os.environ.items() if not k.startswith("RIG_")}
     env["XDG_CACHE_HOME"] = str(cache_dir)
     return env
@@ -39,6 +41,7 @@ def rig_environment(cache_dir):
 
 def rig_command(*args):
     import sys
+
     return [sys.executable, "-m", "spinrig.host.cli", *[str(a) for a in args]]
 
 
@@ -48,8 +51,9 @@ class PtyRig:
     def __init__(self, *args, env):
         import os
         import pty
+
         self.pid, self.fd = pty.fork()
-        if self.pid == 0:                                   # the child: become `rig`
+        if self.pid == 0:  # the child: become `rig`
             command = rig_command(*args)
             os.execve(command[0], command, env)
         self.raw = b""
@@ -63,11 +67,12 @@ class PtyRig:
     def _pump(self, seconds):
         import os
         import select
+
         ready, _, _ = select.select([self.fd], [], [], seconds)
         if ready:
             try:
                 chunk = os.read(self.fd, 4096)
-            except OSError:             # the child closed the terminal
+            except OSError:  # the child closed the terminal
                 chunk = b""
             self.raw += chunk
             return bool(chunk)
@@ -76,6 +81,7 @@ class PtyRig:
     def expect(self, text, timeout=30.0):
         """Wait until `text` is on the screen; AssertionError with the screen if it never comes."""
         import time
+
         deadline = time.monotonic() + timeout
         while text not in self.screen:
             if time.monotonic() > deadline or not self._pump(0.1):
@@ -84,11 +90,13 @@ class PtyRig:
 
     def type(self, keys):
         import os
+
         os.write(self.fd, keys.encode())
 
     def wait(self, timeout=30.0):
         import os
         import time
+
         deadline = time.monotonic() + timeout
         while time.monotonic() < deadline:
             self._pump(0.05)
@@ -103,6 +111,7 @@ class PtyRig:
     def _read_rest(self):
         import os
         import select
+
         while select.select([self.fd], [], [], 0.05)[0]:
             try:
                 chunk = os.read(self.fd, 4096)
@@ -115,6 +124,7 @@ class PtyRig:
     def kill(self):
         import os
         import signal
+
         try:
             os.kill(self.pid, signal.SIGKILL)
             os.waitpid(self.pid, 0)
@@ -123,6 +133,7 @@ class PtyRig:
 
     def close(self):
         import os
+
         if self.exit_code is None:
             self.kill()
         try:

@@ -1,13 +1,13 @@
 """The `rig` command line without a rig: help, parsing, validation, one-line errors and exit codes."""
+
 import json
 
 import click
 import pytest
-
-from spinrig.host import errors
-from spinrig.host.cli import COMMANDS, cli, main
-
 from host_support import scripted_rig, usb_port
+
+import spinrig.host.base.errors as errors
+from spinrig.host.cli.main import COMMANDS, cli, main
 
 
 def one_line(text):
@@ -24,6 +24,7 @@ def scripted():
         peer = scripted_rig(handlers, **kwargs)
         made.append(peer)
         return peer
+
     yield make
     for peer in made:
         peer.close()
@@ -62,30 +63,33 @@ def test_main_returns_the_exit_code_instead_of_exiting(capsys):
     assert "protocol 1." in capsys.readouterr().out
 
 
-@pytest.mark.parametrize("args,fragment", [
-    (["spin", "abc"], "spin must be a number"),
-    (["spin", "99"], "between -16 and 16 Hz"),
-    (["spin", "-17"], "between -16 and 16 Hz"),
-    (["spin", "10", "--set", "mu"], "expected NAME=VALUE"),
-    (["spin", "10", "--set", "nope=1"], "nope"),
-    (["spin", "10", "--set", "mu=abc"], "not a number"),
-    (["spin", "10", "--profile", "nosuch"], "nosuch"),
-    (["spin", "10", "--hold", "5"], "--hold needs --until-ready"),
-    (["spin", "10", "--until-ready", "--timeout", "soon"], "not a duration"),
-    (["--port", "foo://x", "status"], "unknown URL scheme 'foo'"),
-    (["--port", "", "status"], "empty port"),
-    (["--baud", "12", "status"], "not a standard rate"),
-    (["--port", "emu://?bogus=1", "status"], "option 'bogus' unknown; valid options: ppr"),
-    (["--port", "emu://?ppr=lots", "status"], "ppr='lots' is invalid"),
-    (["--port", "emu://?speed=-1", "status"], "speed='-1' is invalid: simulated / real time 0..1000"),
-    (["--port", "emu://?ppr=65", "status"], "ppr='65' is invalid: encoder pulses per revolution 0..64"),
-    (["config", "set", "kp", "99999"], "kp must be within 0..2000"),
-    (["config", "set", "kp", "fast"], "not an integer"),
-    (["config", "set", "kp", "-1"], "kp must be within 0..2000 permille/Hz, got -1"),
-    (["config", "get", "lease"], "did you mean lease_ms"),
-    (["tune", "--levels", "5"], "at least two levels"),
-    (["nosuchcommand"], "No such command"),
-])
+@pytest.mark.parametrize(
+    "args,fragment",
+    [
+        (["spin", "abc"], "spin must be a number"),
+        (["spin", "99"], "between -16 and 16 Hz"),
+        (["spin", "-17"], "between -16 and 16 Hz"),
+        (["spin", "10", "--set", "mu"], "expected NAME=VALUE"),
+        (["spin", "10", "--set", "nope=1"], "nope"),
+        (["spin", "10", "--set", "mu=abc"], "not a number"),
+        (["spin", "10", "--profile", "nosuch"], "nosuch"),
+        (["spin", "10", "--hold", "5"], "--hold needs --until-ready"),
+        (["spin", "10", "--until-ready", "--timeout", "soon"], "not a duration"),
+        (["--port", "foo://x", "status"], "unknown URL scheme 'foo'"),
+        (["--port", "", "status"], "empty port"),
+        (["--baud", "12", "status"], "not a standard rate"),
+        (["--port", "emu://?bogus=1", "status"], "option 'bogus' unknown; valid options: ppr"),
+        (["--port", "emu://?ppr=lots", "status"], "ppr='lots' is invalid"),
+        (["--port", "emu://?speed=-1", "status"], "speed='-1' is invalid: simulated / real time 0..1000"),
+        (["--port", "emu://?ppr=65", "status"], "ppr='65' is invalid: encoder pulses per revolution 0..64"),
+        (["config", "set", "kp", "99999"], "kp must be within 0..2000"),
+        (["config", "set", "kp", "fast"], "not an integer"),
+        (["config", "set", "kp", "-1"], "kp must be within 0..2000 permille/Hz, got -1"),
+        (["config", "get", "lease"], "did you mean lease_ms"),
+        (["tune", "--levels", "5"], "at least two levels"),
+        (["nosuchcommand"], "No such command"),
+    ],
+)
 def test_bad_input_exits_2_with_one_line_naming_the_fix(rig, args, fragment):
     result = rig(*args)
     assert result.exit_code == errors.USAGE, result.output
@@ -102,12 +106,15 @@ def test_an_env_var_is_named_in_an_error_only_when_the_value_came_from_it(rig):
     assert "Invalid value for '--port' (env var: 'RIG_PORT'): 'foo://x'" in from_env
 
 
-@pytest.mark.parametrize("args,words", [
-    (["table", "--step", "0"], "Invalid value for '--step': 0.0 must be at least 0.01 (see `"),
-    (["session", "new", "x", "--spins", "1", "--trials", "0"], "0 must be between 1 and 100 (see"),
-    (["measure", "spin", "--frames", "0"], "0.0 must be above 0 (see"),
-    (["spin"], "Missing argument 'HZ' (see `"),
-])
+@pytest.mark.parametrize(
+    "args,words",
+    [
+        (["table", "--step", "0"], "Invalid value for '--step': 0.0 must be at least 0.01 (see `"),
+        (["session", "new", "x", "--spins", "1", "--trials", "0"], "0 must be between 1 and 100 (see"),
+        (["measure", "spin", "--frames", "0"], "0.0 must be above 0 (see"),
+        (["spin"], "Missing argument 'HZ' (see `"),
+    ],
+)
 def test_click_range_and_missing_errors_read_as_one_sentence(rig, args, words):
     result = rig(*args)
     assert result.exit_code == errors.USAGE
@@ -176,7 +183,7 @@ def test_no_hello_reply_exits_4(rig, scripted):
 
 @pytest.mark.parametrize("args", [["status"], ["spin", "5", "--until-ready"]])
 def test_latched_device_fault_exits_5_naming_it(rig, scripted, args):
-    peer = scripted(status={"state": 6, "faults": 1 << 2})      # FAULT, STALL_A
+    peer = scripted(status={"state": 6, "faults": 1 << 2})  # FAULT, STALL_A
     result = rig("--port", peer.path, *args)
     assert result.exit_code == errors.DEVICE_FAULT
     line = one_line(result.stderr)
@@ -186,21 +193,30 @@ def test_latched_device_fault_exits_5_naming_it(rig, scripted, args):
 
 
 def test_faults_of_one_kind_on_both_motors_are_one_short_group(rig, scripted):
-    peer = scripted(status={"state": 6, "faults": 1 << 2 | 1 << 3})      # FAULT, STALL_A + STALL_B
+    peer = scripted(status={"state": 6, "faults": 1 << 2 | 1 << 3})  # FAULT, STALL_A + STALL_B
     line = one_line(rig("--port", peer.path, "status").stderr)
     assert "fault latched: STALL_A, STALL_B: motor driven but it never got turning (no pulses): fix" in line
     assert line.count("never got turning") == 1 and len(line) < 140
 
 
-@pytest.mark.parametrize("faults,described", [
-    (["STALL_A", "STALL_B"], "STALL_A, STALL_B: motor driven but it never got turning (no pulses)"),
-    (["ENCODER_A", "OVERSPEED_A", "OVERSPEED_B"],
-     "ENCODER_A: motor driven but its encoder pulses broke off; OVERSPEED_A, OVERSPEED_B: motor faster than max_mhz"),
-    (["SPINUP_TIMEOUT"], "SPINUP_TIMEOUT: SPIN target not reached within spinup_timeout_ms (supply too weak? gains?)"),
-    (["bit9"], "bit9"),
-])
+@pytest.mark.parametrize(
+    "faults,described",
+    [
+        (["STALL_A", "STALL_B"], "STALL_A, STALL_B: motor driven but it never got turning (no pulses)"),
+        (
+            ["ENCODER_A", "OVERSPEED_A", "OVERSPEED_B"],
+            "ENCODER_A: motor driven but its encoder pulses broke off; OVERSPEED_A, OVERSPEED_B: motor faster than max_mhz",
+        ),
+        (
+            ["SPINUP_TIMEOUT"],
+            "SPINUP_TIMEOUT: SPIN target not reached within spinup_timeout_ms (supply too weak? gains?)",
+        ),
+        (["bit9"], "bit9"),
+    ],
+)
 def test_faults_are_described_by_the_first_clause_of_their_spec_doc(faults, described):
-    from spinrig.host.spinning import describe_faults
+    from spinrig.host.device.spinning import describe_faults
+
     assert describe_faults(faults) == described
 
 
@@ -213,6 +229,7 @@ def test_estop_latched_exits_5(rig, scripted):
 
 def test_nak_is_shown_by_its_spec_name(rig, scripted):
     from spinrig import protocol
+
     peer = scripted({"CFG_SET": lambda m: protocol.nak("CFG_SET", m.seq, "WRONG_STATE")})
     result = rig("--port", peer.path, "config", "set", "kp", "50")
     assert result.exit_code == errors.USAGE
@@ -222,6 +239,7 @@ def test_nak_is_shown_by_its_spec_name(rig, scripted):
 
 def test_a_config_value_in_range_the_firmware_refuses_is_explained_by_its_doc(rig, scripted):
     from spinrig import protocol
+
     peer = scripted({"CFG_SET": lambda m: protocol.nak("CFG_SET", m.seq, "OUT_OF_RANGE")})
     result = rig("--port", peer.path, "config", "set", "valve_pin", "13")
     assert result.exit_code == errors.USAGE
@@ -231,8 +249,14 @@ def test_a_config_value_in_range_the_firmware_refuses_is_explained_by_its_doc(ri
 
 def test_monitor_json_names_states_flags_and_faults(rig, scripted):
     from spinrig import protocol
-    peer = scripted(status={"state": protocol.STATES.value("FAULT"), "flags": protocol.FLAGS.mask("ENCODERS"),
-                            "faults": protocol.FAULTS.mask("STALL_A")})
+
+    peer = scripted(
+        status={
+            "state": protocol.STATES.value("FAULT"),
+            "flags": protocol.FLAGS.mask("ENCODERS"),
+            "faults": protocol.FAULTS.mask("STALL_A"),
+        }
+    )
     result = rig("--json", "--port", peer.path, "monitor", "--duration", "0.5")
     assert result.exit_code == 0, result.stderr
     tel = [json.loads(line) for line in result.stdout.splitlines()]
@@ -252,6 +276,7 @@ def test_verbose_shows_frames_on_stderr(rig, scripted):
 
 def test_unexpected_errors_are_one_line_and_traceback_only_with_verbose(rig, scripted):
     from spinrig import protocol
+
     peer = scripted({"COUNTERS": lambda m: protocol.ack("PING", m.seq, uptime_ms=1)})
     quiet = rig("--port", peer.path, "status")
     assert quiet.exit_code == errors.UNREACHABLE
@@ -261,12 +286,15 @@ def test_unexpected_errors_are_one_line_and_traceback_only_with_verbose(rig, scr
     assert "Traceback" in loud.stderr
 
 
-@pytest.mark.parametrize("args,code,fragment", [
-    (["flash", "--port", "/dev/ttyNOSUCH2"], errors.UNREACHABLE, "no device at /dev/ttyNOSUCH2"),
-    (["--port", "emu://", "flash"], errors.USAGE, "nothing to flash"),
-    (["flash", "--port", "socket://localhost:9"], errors.USAGE, "not a URL"),
-    (["flash", "--port", "/dev/null", "--project-dir", "/"], errors.USAGE, "no platformio.ini in /"),
-])
+@pytest.mark.parametrize(
+    "args,code,fragment",
+    [
+        (["flash", "--port", "/dev/ttyNOSUCH2"], errors.UNREACHABLE, "no device at /dev/ttyNOSUCH2"),
+        (["--port", "emu://", "flash"], errors.USAGE, "nothing to flash"),
+        (["flash", "--port", "socket://localhost:9"], errors.USAGE, "not a URL"),
+        (["flash", "--port", "/dev/null", "--project-dir", "/"], errors.USAGE, "no platformio.ini in /"),
+    ],
+)
 def test_flash_fails_fast_before_building(rig, args, code, fragment, mocker):
     build = mocker.patch("subprocess.run")
     result = rig(*args)
@@ -285,6 +313,7 @@ def test_flash_without_any_uno_plugged_in_exits_2(rig, fake_ports, mocker):
 
 def test_stop_and_clear_report_what_the_device_said(rig, scripted):
     from spinrig import protocol
+
     peer = scripted({"CLEAR": lambda m: protocol.ack("CLEAR", m.seq, was=7, faults=0)})
     stopped = rig("--port", peer.path, "stop")
     assert stopped.exit_code == 0 and stopped.stdout == "motors stopped: IDLE\n"

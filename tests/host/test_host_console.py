@@ -1,25 +1,35 @@
 """The operator console of `rig spin` on a real terminal: questions, their answer keys, the legend."""
+
 import os
 
 import pytest
-
-from spinrig import protocol as P
-from spinrig.host import console as console_module
-from spinrig.host.connection import RigConnection
-from spinrig.host.console import OperatorConsole, live_line
-from spinrig.host.keys import KeyReader
-
 from host_support import scripted_rig
 
-READY = {"state": P.STATES.value("READY"), "spin_mhz": 8000, "meas_a_mhz": 8000, "meas_b_mhz": 8000,
-         "duty_a_pm": 360, "duty_b_pm": 370}
+import spinrig.host.device.console as console_module
+from spinrig import protocol as P
+from spinrig.host.device.connection import RigConnection
+from spinrig.host.device.console import OperatorConsole, live_line
+from spinrig.host.device.keys import KeyReader
+
+READY = {
+    "state": P.STATES.value("READY"),
+    "spin_mhz": 8000,
+    "meas_a_mhz": 8000,
+    "meas_b_mhz": 8000,
+    "duty_a_pm": 360,
+    "duty_b_pm": 370,
+}
 
 
 def fire_replies(peer):
     """ARM and FIRE as the firmware answers them with no valve fitted, then the SHOT event."""
+
     def fire(message):
-        return [P.ack("FIRE", message.seq, shot=1, valve_ms=0),
-                peer.event("SHOT", shot=1, spin_mhz=8000, meas_a_mhz=8001, meas_b_mhz=7999, valve_ms=0)]
+        return [
+            P.ack("FIRE", message.seq, shot=1, valve_ms=0),
+            peer.event("SHOT", shot=1, spin_mhz=8000, meas_a_mhz=8001, meas_b_mhz=7999, valve_ms=0),
+        ]
+
     return {"ARM": lambda message: P.ack("ARM", message.seq, window_ms=3000), "FIRE": fire}
 
 
@@ -73,7 +83,7 @@ def test_a_key_typed_before_the_question_does_not_answer_it(ready_rig, terminal,
     screen = Typist(master, {})
     with KeyReader(stream) as keys:
         console = OperatorConsole(rig, keys, 8.0, screen, respin=lambda: None)
-        os.write(master, b"y")                 # an old key, typed ahead of the question
+        os.write(master, b"y")  # an old key, typed ahead of the question
         console.fire()
     assert console.shots == [] and "not fired" in screen.lines
     assert peer.received("ARM") == []

@@ -1,4 +1,5 @@
 """`rig` end to end against the real firmware image running in the emulated rig (emu://, simavr)."""
+
 import json
 import os
 import re
@@ -7,16 +8,23 @@ import subprocess
 import time
 
 import pytest
-
-from spinrig import sim
-from spinrig.host import errors
-
 from host_support import PtyRig, rig_command, rig_environment
+
+import spinrig.host.base.errors as errors
+from spinrig import sim
 
 pytestmark = pytest.mark.emulator
 
-READY_KEYS = {"ready", "time_to_ready_s", "target_hz", "measured_hz", "predicted_distance_m",
-              "predicted_first_bounce_m", "open_loop", "verified"}
+READY_KEYS = {
+    "ready",
+    "time_to_ready_s",
+    "target_hz",
+    "measured_hz",
+    "predicted_distance_m",
+    "predicted_first_bounce_m",
+    "open_loop",
+    "verified",
+}
 
 
 def motor_duties(emu):
@@ -82,8 +90,9 @@ def test_console_on_a_terminal_fires_with_the_manual_valve_stops_and_quits(emula
     finally:
         session.close()
     screen = session.screen
-    order = [screen.index(mark) for mark in ("predicted: 2nd bounce", "spin-up", "READY after", "shot #1",
-                                             "motors stopped")]
+    order = [
+        screen.index(mark) for mark in ("predicted: 2nd bounce", "spin-up", "READY after", "shot #1", "motors stopped")
+    ]
     assert order == sorted(order)
     shot = next(line for line in screen.splitlines() if line.startswith("shot #1"))
     assert "manual valve; opened by hand" in shot
@@ -96,9 +105,9 @@ def test_console_cancel_fires_nothing_and_quit_stops_the_motors(emulated_rig, tm
     session = PtyRig("--port", emu.port, "spin", "8", env=rig_environment(tmp_path))
     try:
         session.expect("[q]uit")
-        session.type("\r")                    # Enter = fire ...
+        session.type("\r")  # Enter = fire ...
         session.expect("press y to fire")
-        session.type("n")                     # ... but not confirmed
+        session.type("n")  # ... but not confirmed
         session.expect("not fired")
         assert any(abs(d) > 0.05 for d in motor_duties(emu)), "still spinning while the console runs"
         session.type("q")
@@ -112,7 +121,7 @@ def test_console_cancel_fires_nothing_and_quit_stops_the_motors(emulated_rig, tm
 
 @pytest.mark.parametrize("signum,code", [(signal.SIGINT, errors.INTERRUPTED), (signal.SIGTERM, 128 + 15)])
 def test_interrupt_during_spin_up_stops_the_motors_at_once(emulated_rig, tmp_path, signum, code):
-    emu = emulated_rig(tau=(1.5, 1.5))          # a slow plant: still spinning up when the signal comes
+    emu = emulated_rig(tau=(1.5, 1.5))  # a slow plant: still spinning up when the signal comes
     proc = spawn_rig(tmp_path, "--port", emu.port, "spin", "10", "--until-ready", "--timeout", "30")
     try:
         wait_for_motion(emu)
@@ -123,14 +132,20 @@ def test_interrupt_during_spin_up_stops_the_motors_at_once(emulated_rig, tmp_pat
         proc.kill()
     assert proc.returncode == code, err
     assert err.strip().splitlines()[-1].endswith("motors stopped")
-    emu.wait_sim(0.3)                             # a STOP ramps down in ~0.1 s; the lease would take 1 s
+    emu.wait_sim(0.3)  # a STOP ramps down in ~0.1 s; the lease would take 1 s
     assert motor_duties(emu) == (0, 0)
 
 
 def spawn_rig(tmp_path, *args):
     """`rig ARGS` as a child process with pipes (no terminal), as a script would run it."""
-    return subprocess.Popen(rig_command(*args), env=rig_environment(tmp_path), stdin=subprocess.DEVNULL,
-                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    return subprocess.Popen(
+        rig_command(*args),
+        env=rig_environment(tmp_path),
+        stdin=subprocess.DEVNULL,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
 
 
 def held_spin(emu, tmp_path, hz):
@@ -153,7 +168,7 @@ def test_cable_pull_exits_4_and_the_firmware_lease_stops_the_motors(emulated_rig
     assert proc.returncode == errors.UNREACHABLE
     assert "lost the rig" in err.strip().splitlines()[-1]
     assert any(abs(d) > 0.05 for d in motor_duties(emu)), "nothing could send STOP over a pulled cable"
-    emu.wait_sim(1.3)                             # lease_ms = 1000: the firmware stops them itself
+    emu.wait_sim(1.3)  # lease_ms = 1000: the firmware stops them itself
     assert motor_duties(emu) == (0, 0)
 
 
@@ -199,9 +214,9 @@ def test_config_set_then_save_persists_across_an_emulator_restart(rig, emulated_
     assert _config_value(rig, emu.port, "arm_ms") == 4000
     saved = rig("--port", emu.port, "config", "save")
     assert saved.exit_code == 0 and saved.stdout.startswith("config saved to EEPROM")
-    assert rig("--port", emu.port, "config", "set", "tol_pm", "50").exit_code == 0   # set, not saved
+    assert rig("--port", emu.port, "config", "set", "tol_pm", "50").exit_code == 0  # set, not saved
     emu.stop()
-    emu = emulated_rig()                          # the same EEPROM file, a fresh AVR
+    emu = emulated_rig()  # the same EEPROM file, a fresh AVR
     assert _config_value(rig, emu.port, "lease_ms") == 1500
     assert _config_value(rig, emu.port, "arm_ms") == 4000
     assert _config_value(rig, emu.port, "tol_pm") == 20, "unsaved changes die with the RAM"
@@ -229,8 +244,9 @@ def test_tune_fits_the_emulated_motors_and_writes_on_yes(rig, emulated_rig):
         params = plant[fit["motor"]]
         # the emulated L298N + motor: steady speed = no_load * (duty - deadband) / (1 - deadband)
         assert fit["offset_pm"] == pytest.approx(1000 * params["deadband"], abs=3)
-        assert fit["slope_pm_per_hz"] == pytest.approx(1000 * (1 - params["deadband"]) / params["no_load_hz"],
-                                                       rel=0.015)
+        assert fit["slope_pm_per_hz"] == pytest.approx(
+            1000 * (1 - params["deadband"]) / params["no_load_hz"], rel=0.015
+        )
         assert fit["tau_s"] == pytest.approx(params["tau_s"], rel=0.1)
     written = rig("--json", "--port", emu.port, "config", "get", "ff_slope_b_rev")
     assert json.loads(written.stdout)["value"] == doc["values"]["ff_slope_b_rev"]
@@ -251,12 +267,20 @@ def test_monitor_logs_telemetry_to_csv(rig, cache_dir, tmp_path):
 
 def test_make_demo_runs_spin_minus_10_with_keys_from_a_pipe(cache_dir):
     import sys
-    out = subprocess.run([sys.executable, "-m", "spinrig.host.demo"], capture_output=True, text=True, timeout=120,
-                         env=rig_environment(cache_dir))
+
+    out = subprocess.run(
+        [sys.executable, "-m", "spinrig.host.cli.demo"],
+        capture_output=True,
+        text=True,
+        timeout=120,
+        env=rig_environment(cache_dir),
+    )
     assert out.returncode == 0, out.stderr
     assert "| rig --port emu:// spin -10 │" in out.stdout
-    shown = [out.stdout.index(mark) for mark in ("predicted: 2nd bounce", "spin-up", "READY after",
-                                                  "OPEN THE VALVE NOW", "shot #1")]
+    shown = [
+        out.stdout.index(mark)
+        for mark in ("predicted: 2nd bounce", "spin-up", "READY after", "OPEN THE VALVE NOW", "shot #1")
+    ]
     assert shown == sorted(shown), "in the order it happened (stderr merged in order)"
 
 
@@ -275,7 +299,7 @@ def test_emu_through_the_bootloader_behaves_like_a_board_on_usb(rig, cache_dir):
 def test_emu_without_encoders_is_an_open_loop_rig_out_of_the_box(rig, cache_dir):
     url = "emu://?encoders=0"
     spun = rig("--port", url, "spin", "5", "--until-ready", "--json")
-    assert spun.exit_code == 0, spun.output           # not STALL faults from a config that wants encoders
+    assert spun.exit_code == 0, spun.output  # not STALL faults from a config that wants encoders
     doc = json.loads(spun.stdout)
     assert set(doc) == READY_KEYS and doc["ready"] is True
     assert doc["open_loop"] is True and doc["verified"] is False, "feed-forward estimates, not measurements"
@@ -324,8 +348,14 @@ def test_rig_emulator_runs_in_the_foreground_until_ctrl_c(rig, tmp_path):
 
 
 def test_rig_emulator_takes_fault_injections_typed_on_its_stdin(rig, tmp_path):
-    proc = subprocess.Popen(rig_command("--json", "emulator", "--eeprom", "none"), env=rig_environment(tmp_path),
-                            stdin=subprocess.PIPE, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    proc = subprocess.Popen(
+        rig_command("--json", "emulator", "--eeprom", "none"),
+        env=rig_environment(tmp_path),
+        stdin=subprocess.PIPE,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
     try:
         pty_path = json.loads(proc.stdout.readline())["pty"]
         proc.stdin.write("inject stall a\nnonsense\n")
@@ -365,8 +395,14 @@ def test_console_fires_a_fitted_valve_for_its_pulse_length(rig, emulated_rig, tm
 
 
 def test_console_keys_from_a_pipe_and_json_shot_record(cache_dir):
-    out = subprocess.run(rig_command("--json", "--port", "emu://", "spin", "8"), input="f\ny\n\nq\n",
-                         capture_output=True, text=True, timeout=60, env=rig_environment(cache_dir))
+    out = subprocess.run(
+        rig_command("--json", "--port", "emu://", "spin", "8"),
+        input="f\ny\n\nq\n",
+        capture_output=True,
+        text=True,
+        timeout=60,
+        env=rig_environment(cache_dir),
+    )
     assert out.returncode == 0, out.stderr
     doc = json.loads(out.stdout)
     assert doc["ready"] is True and [shot["shot"] for shot in doc["shots"]] == [1]
@@ -380,7 +416,7 @@ def test_rig_reset_while_holding_speed_exits_4(emulated_rig, tmp_path):
     emu = emulated_rig()
     proc = held_spin(emu, tmp_path, 10)
     try:
-        emu.reset()                                   # the Uno resets (brown-out, watchdog, DTR)
+        emu.reset()  # the Uno resets (brown-out, watchdog, DTR)
         out, err = proc.communicate(timeout=20)
     finally:
         proc.kill()

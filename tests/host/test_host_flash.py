@@ -1,15 +1,16 @@
 """`rig flash` end to end: PlatformIO and avrdude upload the firmware through the Uno's
 bootloader (optiboot in the emulated rig, self-programming its flash), then `rig` checks HELLO."""
+
 import shutil
 import subprocess
 
 import pytest
 import serial
 
+import spinrig.host.base.errors as errors
 from spinrig import protocol as P
-from spinrig.host import errors
-from spinrig.host.cli_flash import upload_problem
-from spinrig.host.emulator import Emulator, default_bootloader
+from spinrig.host.cli.flash import upload_problem
+from spinrig.host.emulator.harness import Emulator, default_bootloader
 
 pytestmark = pytest.mark.emulator
 
@@ -23,8 +24,9 @@ def silent_board(tmp_path):
         pytest.fail(f"{default_bootloader()} is missing: run `make emulator`")
     source, elf = tmp_path / "silent.c", tmp_path / "silent.elf"
     source.write_text(SILENT_SKETCH)
-    subprocess.run([shutil.which("avr-gcc") or "avr-gcc", "-mmcu=atmega328p", "-Os", "-o", str(elf), str(source)],
-                   check=True)
+    subprocess.run(
+        [shutil.which("avr-gcc") or "avr-gcc", "-mmcu=atmega328p", "-Os", "-o", str(elf), str(source)], check=True
+    )
     with Emulator(elf, eeprom=None, speed=1.0, bootloader=default_bootloader()) as emu:
         yield emu
 
@@ -54,7 +56,7 @@ def test_rig_flash_uploads_through_the_bootloader_and_the_new_image_answers(rig,
 
 
 def test_without_a_bootloader_the_upload_fails_in_one_line_that_says_so(rig, emulated_rig):
-    emu = emulated_rig()                  # the firmware answers '$' frames where optiboot would sync
+    emu = emulated_rig()  # the firmware answers '$' frames where optiboot would sync
     result = rig("flash", "--port", emu.port)
     assert result.exit_code == errors.UNREACHABLE
     (line,) = result.stderr.strip().splitlines()[-1:]
@@ -62,16 +64,28 @@ def test_without_a_bootloader_the_upload_fails_in_one_line_that_says_so(rig, emu
     assert rig("--port", emu.port, "status").exit_code == 0, "the firmware still runs"
 
 
-@pytest.mark.parametrize("output, problem, fix", [
-    ("avrdude OS error: ioctl(\"TIOCMGET\"): Inappropriate ioctl for device\n"
-     "avrdude warning: attempt 10 of 10: not in sync: resp=0x00\n"
-     "avrdude error: unable to open programmer arduino on port /dev/ttyACM0\n*** [upload] Error 1\n",
-     "not in sync: resp=0x00", "no bootloader answered"),
-    ("avrdude error: cannot open port /dev/ttyACM0: Permission denied\n*** [upload] Error 1\n",
-     "Permission denied", "check the port and cable"),
-    ("src/main.cpp:3:1: error: expected ';'\n*** [.pio/build/uno/src/main.o] Error 1\n[FAILED] Took 1.2 s\n",
-     "expected ';'", "check the build (`make firmware`)"),
-])
+@pytest.mark.parametrize(
+    "output, problem, fix",
+    [
+        (
+            'avrdude OS error: ioctl("TIOCMGET"): Inappropriate ioctl for device\n'
+            "avrdude warning: attempt 10 of 10: not in sync: resp=0x00\n"
+            "avrdude error: unable to open programmer arduino on port /dev/ttyACM0\n*** [upload] Error 1\n",
+            "not in sync: resp=0x00",
+            "no bootloader answered",
+        ),
+        (
+            "avrdude error: cannot open port /dev/ttyACM0: Permission denied\n*** [upload] Error 1\n",
+            "Permission denied",
+            "check the port and cable",
+        ),
+        (
+            "src/main.cpp:3:1: error: expected ';'\n*** [.pio/build/uno/src/main.o] Error 1\n[FAILED] Took 1.2 s\n",
+            "expected ';'",
+            "check the build (`make firmware`)",
+        ),
+    ],
+)
 def test_the_upload_failure_line_names_avrdudes_reason(output, problem, fix):
     said, advice = upload_problem(output)
     assert problem in said and fix in advice and "TIOCM" not in said

@@ -1,11 +1,12 @@
 """Operator keys: cbreak on a real terminal (restored on every exit), line input from a pipe."""
+
 import os
 import termios
 import time
 
 import pytest
 
-from spinrig.host.keys import ENTER, EOF, KeyReader
+from spinrig.host.device.keys import ENTER, EOF, KeyReader
 
 
 def test_single_keys_without_enter_on_a_terminal(terminal):
@@ -37,7 +38,7 @@ def test_flush_forgets_keys_typed_ahead(terminal):
     master, stream = terminal
     with KeyReader(stream) as keys:
         os.write(master, b"y")
-        time.sleep(0.05)            # the key reaches the terminal's input queue
+        time.sleep(0.05)  # the key reaches the terminal's input queue
         keys.flush()
         assert keys.read_key(timeout=0.1) is None
 

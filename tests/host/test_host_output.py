@@ -1,11 +1,12 @@
 """How `rig` prints: the live progress line on a real terminal of a given width."""
+
 import fcntl
 import os
 import pty
 import struct
 import termios
 
-from spinrig.host.output import Progress
+from spinrig.host.cli.output import Progress
 
 
 def _terminal(columns):
@@ -52,7 +53,7 @@ def test_a_line_that_fits_is_shown_whole_and_lasting_lines_are_never_cut():
 
 
 def test_a_terminal_that_reports_no_width_gets_the_whole_line():
-    master, stream = _terminal(0)     # a pty nobody sized: 0 columns
+    master, stream = _terminal(0)  # a pty nobody sized: 0 columns
     try:
         progress = Progress(stream=stream)
         progress.update("spin-up  0.5 s  target -10.00 Hz", force=True)

@@ -1,10 +1,11 @@
 """Port choice: explicit --port / RIG_PORT, else exactly one Uno by VID:PID; one-line errors otherwise."""
+
 import pytest
-
-from spinrig.host import errors, ports
-from spinrig.host.errors import BadInput
-
 from host_support import usb_port
+
+import spinrig.host.base.errors as errors
+import spinrig.host.device.ports as ports
+from spinrig.host.base.errors import BadInput
 
 UNO = usb_port("/dev/ttyACM0", 0x2341, 0x0043, "Arduino Uno", "8503631")
 CLONE = usb_port("/dev/ttyUSB0", 0x1A86, 0x7523, "USB2.0-Serial")
@@ -12,8 +13,9 @@ MOUSE_ADAPTER = usb_port("/dev/ttyUSB1", 0x0403, 0x6001, "FT232R USB UART")
 BUILTIN = usb_port("/dev/ttyS0")
 
 
-@pytest.mark.parametrize("vid,pid", [(0x2341, 0x0043), (0x2341, 0x0001), (0x2341, 0x0243),
-                                     (0x2A03, 0x0043), (0x1A86, 0x7523)])
+@pytest.mark.parametrize(
+    "vid,pid", [(0x2341, 0x0043), (0x2341, 0x0001), (0x2341, 0x0243), (0x2A03, 0x0043), (0x1A86, 0x7523)]
+)
 def test_every_documented_board_id_is_a_candidate(fake_ports, vid, pid):
     fake_ports(BUILTIN, usb_port("/dev/ttyACM3", vid, pid))
     assert ports.autodetect() == "/dev/ttyACM3"
@@ -78,6 +80,7 @@ def test_rig_ports_marks_the_likely_rig(rig, fake_ports):
 
 def test_rig_ports_json_lists_every_port(rig, fake_ports):
     import json
+
     fake_ports(BUILTIN, UNO, CLONE)
     result = rig("--json", "ports")
     rows = json.loads(result.stdout)

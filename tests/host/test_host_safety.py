@@ -1,14 +1,15 @@
 """The one safety rule in code: leaving a RigConnection that moved the motors sends STOP, however it ends."""
+
 import os
 import signal
 import time
 
 import pytest
-
-from spinrig.host import errors
-from spinrig.host.connection import RigConnection
-
 from host_support import scripted_rig
+
+import spinrig.host.base.errors as errors
+import spinrig.host.cli.exitcodes as exitcodes
+from spinrig.host.device.connection import RigConnection
 
 
 @pytest.fixture
@@ -38,7 +39,7 @@ def test_sigterm_unwinds_like_ctrl_c_and_sends_stop(peer):
         with RigConnection(peer.path) as rig:
             rig.spin(5)
             os.kill(os.getpid(), signal.SIGTERM)
-            time.sleep(5)                        # interrupted by the signal at once
+            time.sleep(5)  # interrupted by the signal at once
     assert caught.value.signum == signal.SIGTERM
     assert peer.received()[-1].name == "STOP"
     assert signal.getsignal(signal.SIGTERM) is before, "the handler is put back afterwards"
@@ -63,7 +64,7 @@ def _interrupted(peer, move):
         with RigConnection(peer.path) as rig:
             move(rig)
             raise KeyboardInterrupt
-    return errors.describe(caught.value)
+    return exitcodes.describe(caught.value)
 
 
 def test_ctrl_c_says_motors_stopped_only_when_a_stop_was_sent(peer):

@@ -1,8 +1,9 @@
 """rig tune's maths: feed-forward line, first-order step-response fit, PI gains (SIMC, setpoint weight)."""
+
 import numpy as np
 import pytest
 
-from spinrig.host import tuning
+import spinrig.host.device.tuning as tuning
 
 
 def motor_response(duty_pm, dt, gain, tau, offset):
@@ -16,7 +17,7 @@ def motor_response(duty_pm, dt, gain, tau, offset):
 
 def test_feedforward_line_through_turning_points_only():
     duty = [40, 200, 350, 500, 650]
-    speed = [0.0] + [(d - 60) / 37.6 for d in duty[1:]]          # 40 permille is inside the deadband
+    speed = [0.0] + [(d - 60) / 37.6 for d in duty[1:]]  # 40 permille is inside the deadband
     ff = tuning.fit_feedforward(duty, speed)
     assert ff.offset_pm == pytest.approx(60) and ff.slope_pm_per_hz == pytest.approx(37.6)
     assert ff.points == 4 and ff.rms_pm < 1e-9
@@ -35,7 +36,7 @@ def test_feedforward_needs_two_turning_levels():
 def test_first_order_fit_recovers_the_plant_through_a_slewed_input():
     dt = 0.02
     t = np.arange(0, 2.0, dt)
-    duty = 200 + np.minimum(5000 * t, 300)                          # slew-limited step 200 -> 500
+    duty = 200 + np.minimum(5000 * t, 300)  # slew-limited step 200 -> 500
     speed = motor_response(duty, dt, gain=25 / 940, tau=0.25, offset=60)
     noisy = speed + np.random.default_rng(1).normal(0, 0.01, speed.size)
     fit = tuning.fit_first_order(duty, noisy, dt)

@@ -1,6 +1,6 @@
 """Fixtures of the protocol tests: native (gcc) builds of frame.c under build/protocol."""
-import pytest
 
+import pytest
 from protocol_support import build_native
 
 

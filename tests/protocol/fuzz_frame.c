@@ -33,7 +33,9 @@ static uint32_t rnd(void) {  // xorshift64*
   return (uint32_t)((rng_state * 2685821657736338717ULL) >> 32);
 }
 
-static uint32_t below(uint32_t n) { return n ? rnd() % n : 0; }
+static uint32_t below(uint32_t n) {
+  return n ? rnd() % n : 0;
+}
 
 static uint16_t crc_bitwise(const uint8_t *p, size_t n) {  // the textbook form, not frame.c's
   uint16_t crc = 0xFFFF;
@@ -46,11 +48,16 @@ static uint16_t crc_bitwise(const uint8_t *p, size_t n) {  // the textbook form,
 
 static int32_t random_value(proto_range_t r) {
   switch (below(6)) {
-    case 0: return r.min;
-    case 1: return r.max;
-    case 2: return (int32_t)rnd();
-    case 3: return below(2) ? INT32_MAX : INT32_MIN;
-    default: return (int32_t)((int64_t)r.min + (int64_t)(rnd() % ((uint64_t)((int64_t)r.max - r.min) + 1)));
+    case 0:
+      return r.min;
+    case 1:
+      return r.max;
+    case 2:
+      return (int32_t)rnd();
+    case 3:
+      return below(2) ? INT32_MAX : INT32_MIN;
+    default:
+      return (int32_t)((int64_t)r.min + (int64_t)(rnd() % ((uint64_t)((int64_t)r.max - r.min) + 1)));
   }
 }
 
@@ -81,8 +88,9 @@ static size_t valid_frame(char *out, size_t cap, frame_request_t *req_out, int *
     for (uint8_t i = 0; i < n; i++) fields[i] = below(4) ? (int32_t)below(1000) : random_value(any);
     return frame_format_ack(out, cap, seq, r, fields, n);
   }
-  if (kind == 6) return frame_format_nak(out, cap, seq, below(4) ? (uint8_t)below(PROTO_REQ_COUNT) : PROTO_REQ_NONE,
-                                         (uint8_t)(1 + below(PROTO_ERR_COUNT)));
+  if (kind == 6)
+    return frame_format_nak(out, cap, seq, below(4) ? (uint8_t)below(PROTO_REQ_COUNT) : PROTO_REQ_NONE,
+                            (uint8_t)(1 + below(PROTO_ERR_COUNT)));
   uint8_t e = (uint8_t)below(PROTO_EVT_COUNT);
   uint8_t n = proto_evt_nfields(e);
   for (uint8_t i = 0; i < n; i++) fields[i] = random_value(any);
@@ -104,16 +112,29 @@ static size_t mutate(uint8_t *buf, size_t len) {
   int is_request;
   size_t at = below((uint32_t)len + 1);
   switch (below(10)) {
-    case 0: if (len) buf[below((uint32_t)len)] ^= (uint8_t)(1u << below(8)); break;
-    case 1: if (len) buf[below((uint32_t)len)] = (uint8_t)SPECIAL[below(sizeof SPECIAL)]; break;
-    case 2: if (len) buf[below((uint32_t)len)] = (uint8_t)rnd(); break;
+    case 0:
+      if (len) buf[below((uint32_t)len)] ^= (uint8_t)(1u << below(8));
+      break;
+    case 1:
+      if (len) buf[below((uint32_t)len)] = (uint8_t)SPECIAL[below(sizeof SPECIAL)];
+      break;
+    case 2:
+      if (len) buf[below((uint32_t)len)] = (uint8_t)rnd();
+      break;
     case 3: {
       uint8_t b = below(2) ? (uint8_t)SPECIAL[below(sizeof SPECIAL)] : (uint8_t)rnd();
       len = insert(buf, len, at, &b, 1);
       break;
     }
-    case 4: if (at < len) { memmove(buf + at, buf + at + 1, len - at - 1); len--; } break;
-    case 5: len = at; break;  // truncate
+    case 4:
+      if (at < len) {
+        memmove(buf + at, buf + at + 1, len - at - 1);
+        len--;
+      }
+      break;
+    case 5:
+      len = at;
+      break;   // truncate
     case 6: {  // splice in another frame, or part of one
       size_t n = valid_frame((char *)tmp, sizeof tmp, &ignored, &is_request);
       size_t from = below((uint32_t)n + 1);
@@ -184,9 +205,12 @@ static int hex4(const uint8_t *p, uint16_t *out) {
   uint16_t v = 0;
   for (int i = 0; i < 4; i++) {
     uint8_t c = p[i];
-    if (c >= '0' && c <= '9') v = (uint16_t)(v << 4 | (c - '0'));
-    else if (c >= 'A' && c <= 'F') v = (uint16_t)(v << 4 | (c - 'A' + 10));
-    else return 0;
+    if (c >= '0' && c <= '9')
+      v = (uint16_t)(v << 4 | (c - '0'));
+    else if (c >= 'A' && c <= 'F')
+      v = (uint16_t)(v << 4 | (c - 'A' + 10));
+    else
+      return 0;
   }
   *out = v;
   return 1;
@@ -240,7 +264,8 @@ int main(int argc, char **argv) {
       }
     }
     bytes += len;
-    uint32_t ok_before = rx.frames_ok, counted_before = rx.frames_ok + rx.crc_errors + rx.bad_frames + rx.overruns;
+    uint32_t ok_before = rx.frames_ok,
+             counted_before = rx.frames_ok + rx.crc_errors + rx.bad_frames + rx.overruns;
     uint64_t results = 0;
     int clean_seen = 0;
     for (size_t i = 0; i < len; i++) {
@@ -250,8 +275,10 @@ int main(int argc, char **argv) {
       int16_t err_seq = 0;
       frame_result_t r = frame_rx_byte(&rx, b, &req, &code, &err_seq);
       if (b != PROTO_ESTOP_BYTE) {
-        if (b == '$') line_len = 0;
-        else if (line_len < sizeof line) line[line_len++] = b;
+        if (b == '$')
+          line_len = 0;
+        else if (line_len < sizeof line)
+          line[line_len++] = b;
       }
       if (r == FRAME_ESTOP) {
         estops++;
@@ -262,11 +289,13 @@ int main(int argc, char **argv) {
         rejected++;
         results++;
         by_code[code]++;
-        if (err_seq < -1 || err_seq > PROTO_SEQ_MAX || req.seq != err_seq) fail("bad err_seq", input, len, index);
+        if (err_seq < -1 || err_seq > PROTO_SEQ_MAX || req.seq != err_seq)
+          fail("bad err_seq", input, len, index);
         if (code != PROTO_ERR_BAD_CRC && code != PROTO_ERR_BAD_FRAME && code != PROTO_ERR_UNKNOWN_MESSAGE &&
             code != PROTO_ERR_BAD_ARGUMENT && code != PROTO_ERR_FRAME_TOO_LONG)
           fail("unexpected error code", input, len, index);
-        if ((code == PROTO_ERR_BAD_ARGUMENT) != (req.msg != PROTO_REQ_NONE)) fail("msg on error", input, len, index);
+        if ((code == PROTO_ERR_BAD_ARGUMENT) != (req.msg != PROTO_REQ_NONE))
+          fail("msg on error", input, len, index);
       } else if (r == FRAME_REQUEST) {
         accepted++;
         results++;
@@ -276,12 +305,15 @@ int main(int argc, char **argv) {
         uint16_t given;
         if (n < 5 || n + 2 > PROTO_MAX_FRAME_BYTES || line[n - 5] != '*' || !hex4(line + n - 4, &given))
           fail("accepted a line without a valid '*CRC' tail", input, len, index);
-        if (crc_bitwise(line, n - 5) != given || req.crc != given) fail("accepted a frame with a bad CRC", input, len, index);
-        if (req.msg >= PROTO_REQ_COUNT || req.nargs != proto_req_nargs(req.msg) || req.seq < 0 || req.seq > PROTO_SEQ_MAX)
+        if (crc_bitwise(line, n - 5) != given || req.crc != given)
+          fail("accepted a frame with a bad CRC", input, len, index);
+        if (req.msg >= PROTO_REQ_COUNT || req.nargs != proto_req_nargs(req.msg) || req.seq < 0 ||
+            req.seq > PROTO_SEQ_MAX)
           fail("accepted request out of the tables", input, len, index);
         char canon[PROTO_MAX_FRAME_BYTES * 2];
         int cn = canonical_body(&req, canon, sizeof canon);
-        if (cn != (int)(n - 5) || memcmp(canon, line, n - 5) != 0) fail("accepted body is not canonical", input, len, index);
+        if (cn != (int)(n - 5) || memcmp(canon, line, n - 5) != 0)
+          fail("accepted body is not canonical", input, len, index);
         int8_t bad = frame_first_bad_arg(&req);
         for (uint8_t a = 0; a < req.nargs; a++) {
           proto_range_t range = proto_req_arg_range(req.msg, a);
@@ -300,7 +332,8 @@ int main(int argc, char **argv) {
     if (counted != results) fail("counters do not add up to the results", input, len, index);
     if (clean) {
       clean_total++;
-      if (!clean_seen || rx.frames_ok != ok_before + 1) fail("a valid request was not accepted", input, len, index);
+      if (!clean_seen || rx.frames_ok != ok_before + 1)
+        fail("a valid request was not accepted", input, len, index);
       clean_ok++;
     }
   }
@@ -335,14 +368,16 @@ int main(int argc, char **argv) {
 
   clock_gettime(CLOCK_MONOTONIC, &t1);
   double secs = (double)(t1.tv_sec - t0.tv_sec) + (double)(t1.tv_nsec - t0.tv_nsec) / 1e9;
-  printf("fuzz_frame: %llu inputs (seed %llu) in %.2f s, %llu bytes: %llu frames accepted, %llu lines rejected "
-         "(BAD_CRC %llu, BAD_FRAME %llu, UNKNOWN_MESSAGE %llu, BAD_ARGUMENT %llu, FRAME_TOO_LONG %llu), "
-         "%llu E-stop bytes, %llu/%llu clean requests accepted, %llu frames formatted; 0 failures\n",
-         (unsigned long long)inputs, (unsigned long long)seed, secs, (unsigned long long)bytes,
-         (unsigned long long)accepted, (unsigned long long)rejected, (unsigned long long)by_code[PROTO_ERR_BAD_CRC],
-         (unsigned long long)by_code[PROTO_ERR_BAD_FRAME], (unsigned long long)by_code[PROTO_ERR_UNKNOWN_MESSAGE],
-         (unsigned long long)by_code[PROTO_ERR_BAD_ARGUMENT], (unsigned long long)by_code[PROTO_ERR_FRAME_TOO_LONG],
-         (unsigned long long)estops, (unsigned long long)clean_ok, (unsigned long long)clean_total,
-         (unsigned long long)formatted);
+  printf(
+      "fuzz_frame: %llu inputs (seed %llu) in %.2f s, %llu bytes: %llu frames accepted, %llu lines rejected "
+      "(BAD_CRC %llu, BAD_FRAME %llu, UNKNOWN_MESSAGE %llu, BAD_ARGUMENT %llu, FRAME_TOO_LONG %llu), "
+      "%llu E-stop bytes, %llu/%llu clean requests accepted, %llu frames formatted; 0 failures\n",
+      (unsigned long long)inputs, (unsigned long long)seed, secs, (unsigned long long)bytes,
+      (unsigned long long)accepted, (unsigned long long)rejected,
+      (unsigned long long)by_code[PROTO_ERR_BAD_CRC], (unsigned long long)by_code[PROTO_ERR_BAD_FRAME],
+      (unsigned long long)by_code[PROTO_ERR_UNKNOWN_MESSAGE],
+      (unsigned long long)by_code[PROTO_ERR_BAD_ARGUMENT],
+      (unsigned long long)by_code[PROTO_ERR_FRAME_TOO_LONG], (unsigned long long)estops,
+      (unsigned long long)clean_ok, (unsigned long long)clean_total, (unsigned long long)formatted);
   return 0;
 }

@@ -1,4 +1,5 @@
 """Helpers of the protocol tests: the vector files and native (gcc) builds of frame.c."""
+
 import json
 import subprocess
 from pathlib import Path
@@ -28,4 +29,3 @@ def build_native(target: str) -> Path:
     if out.returncode != 0:
         pytest.fail(f"building {target} failed:\n{out.stdout}{out.stderr}")
     return ROOT / "build" / "protocol" / target
-

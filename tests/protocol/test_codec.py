@@ -1,4 +1,5 @@
 """spinrig.protocol's Python API: spec-checked builders, encode, the decoder's counters, table helpers."""
+
 import pytest
 
 import spinrig.protocol as P
@@ -97,7 +98,7 @@ def test_decoder_reset_forgets_a_partial_line_but_keeps_counters():
     frame = P.encode(P.request("STOP", 5))
     decoder.feed(b"$garbage" + b"\x00" * 3)
     decoder.reset()
-    assert decoder.feed(frame[1:]) == []            # no '$' since the reset: junk
+    assert decoder.feed(frame[1:]) == []  # no '$' since the reset: junk
     assert decoder.feed(frame)[0].name == "STOP"
     assert decoder.bad_frames == 0 and decoder.junk_bytes == len(frame) - 2
 

@@ -1,14 +1,15 @@
 """The generator: validation of the spec, the schema hash, staleness checks and the C header."""
+
 import re
 import shutil
 import subprocess
 import sys
 
 import pytest
+from protocol_support import ROOT
 
 import spinrig.protocol as P
 from spinrig.protocol import generate, schema
-from protocol_support import ROOT
 
 SPEC_TEXT = schema.SPEC_PATH.read_text(encoding="utf-8")
 HEADER = ROOT / "firmware" / "core" / "protocol_gen.h"
@@ -37,10 +38,20 @@ def test_make_protocol_check_passes_on_the_committed_files():
 
 
 def test_check_fails_when_the_spec_changes_without_regenerating(tmp_path):
-    spec = spec_with(tmp_path, ('name = "arm_ms"\nunit = "ms"\nmin = 500\nmax = 30000',
-                                'name = "arm_ms"\nunit = "ms"\nmin = 500\nmax = 20000'))
-    out = subprocess.run([sys.executable, "-m", "spinrig.protocol.generate", "--check", "--spec", str(spec)],
-                         cwd=ROOT, capture_output=True, text=True, timeout=120)
+    spec = spec_with(
+        tmp_path,
+        (
+            'name = "arm_ms"\nunit = "ms"\nmin = 500\nmax = 30000',
+            'name = "arm_ms"\nunit = "ms"\nmin = 500\nmax = 20000',
+        ),
+    )
+    out = subprocess.run(
+        [sys.executable, "-m", "spinrig.protocol.generate", "--check", "--spec", str(spec)],
+        cwd=ROOT,
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
     assert out.returncode == 1
     for rel in generate.OUTPUTS:
         assert f"stale: {rel}" in out.stderr
@@ -63,37 +74,53 @@ def test_generation_writes_every_output_and_is_deterministic(tmp_path):
     assert generate.generate(schema.SPEC_PATH, tmp_path / "a") == []  # nothing rewritten when unchanged
 
 
-@pytest.mark.parametrize("edits, expected", [
-    ([('name = "PING"', 'name = "HELLO"')], "name HELLO is used twice"),
-    ([("code = 2\n", "code = 1\n")], "duplicate value 1"),
-    ([("default = 1000\n", "default = 50000\n")], "config.lease_ms: default 50000 is outside 100..10000"),
-    ([('kind = "enum:reasons"', 'kind = "enum:colours"')], "kind 'enum:colours' is not"),
-    ([("max_frame_bytes = 128", "max_frame_bytes = 96")], "ACK COUNTERS can be 111 bytes long, more than 96"),
-    ([("max = 2147483647, unit = \"ms\"", "max = 4294967295, unit = \"ms\"")], "4294967295 is outside"),
-    ([("default = 20\n", "dfault = 20\n")], "unknown key(s) dfault"),
-    ([('fields = "status"', 'fields = "telemetry"')], "no record named 'telemetry'"),
-    ([("max_fields = 11", "max_fields = 10")], "requests.HELLO.reply: 11 fields, more than max_fields 10"),
-    ([("estop_byte = 0x18", "estop_byte = 0x41")], "must be a control byte"),
-    ([('{ name = "key", kind = "enum:config", doc = "Config key id." },\n  { name = "value", kind = "config_value"',
-       '{ name = "value", kind = "config_value"')], "needs an enum:config field named key before it"),
-    ([('name = "ARM"\ndoc', 'name = "NARGS_PING"\ndoc')], "identifier PROTO_REQ_NARGS_PING would be defined twice"),
-    ([('name = "STOP"\ndoc', 'name = "Stop"\ndoc')], "must match [A-Z][A-Z0-9_]*"),
-    ([('name = "SPIN"\ndoc', 'name = "SPIN"\nsince = 3\ndoc')], "minor 3 is newer than the protocol version"),
-    ([("bit = 6\n", "bit = 31\n")], "31 is outside 0..30"),
-])
+@pytest.mark.parametrize(
+    "edits, expected",
+    [
+        ([('name = "PING"', 'name = "HELLO"')], "name HELLO is used twice"),
+        ([("code = 2\n", "code = 1\n")], "duplicate value 1"),
+        ([("default = 1000\n", "default = 50000\n")], "config.lease_ms: default 50000 is outside 100..10000"),
+        ([('kind = "enum:reasons"', 'kind = "enum:colours"')], "kind 'enum:colours' is not"),
+        ([("max_frame_bytes = 128", "max_frame_bytes = 96")], "ACK COUNTERS can be 111 bytes long, more than 96"),
+        ([('max = 2147483647, unit = "ms"', 'max = 4294967295, unit = "ms"')], "4294967295 is outside"),
+        ([("default = 20\n", "dfault = 20\n")], "unknown key(s) dfault"),
+        ([('fields = "status"', 'fields = "telemetry"')], "no record named 'telemetry'"),
+        ([("max_fields = 11", "max_fields = 10")], "requests.HELLO.reply: 11 fields, more than max_fields 10"),
+        ([("estop_byte = 0x18", "estop_byte = 0x41")], "must be a control byte"),
+        (
+            [
+                (
+                    '{ name = "key", kind = "enum:config", doc = "Config key id." },\n  { name = "value", kind = "config_value"',
+                    '{ name = "value", kind = "config_value"',
+                )
+            ],
+            "needs an enum:config field named key before it",
+        ),
+        ([('name = "ARM"\ndoc', 'name = "NARGS_PING"\ndoc')], "identifier PROTO_REQ_NARGS_PING would be defined twice"),
+        ([('name = "STOP"\ndoc', 'name = "Stop"\ndoc')], "must match [A-Z][A-Z0-9_]*"),
+        ([('name = "SPIN"\ndoc', 'name = "SPIN"\nsince = 3\ndoc')], "minor 3 is newer than the protocol version"),
+        ([("bit = 6\n", "bit = 31\n")], "31 is outside 0..30"),
+    ],
+)
 def test_spec_problems_are_reported_by_name(tmp_path, edits, expected):
     assert expected in problems(tmp_path, *edits)
 
 
 def test_every_problem_is_listed_at_once(tmp_path):
-    text = problems(tmp_path, ("default = 1000\n", "default = 50000\n"), ("max_frame_bytes = 128", "max_frame_bytes = 96"))
+    text = problems(
+        tmp_path, ("default = 1000\n", "default = 50000\n"), ("max_frame_bytes = 128", "max_frame_bytes = 96")
+    )
     assert "2 problem(s)" in text and "lease_ms" in text and "COUNTERS" in text
 
 
 def test_generator_exits_2_with_the_problems_on_a_bad_spec(tmp_path):
     spec = spec_with(tmp_path, ("default = 1000\n", "default = 50000\n"))
-    out = subprocess.run([sys.executable, "-m", "spinrig.protocol.generate", "--spec", str(spec), "--root",
-                          str(tmp_path / "out")], capture_output=True, text=True, timeout=120)
+    out = subprocess.run(
+        [sys.executable, "-m", "spinrig.protocol.generate", "--spec", str(spec), "--root", str(tmp_path / "out")],
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
     assert out.returncode == 2 and "default 50000 is outside" in out.stderr
     assert not (tmp_path / "out").exists()
 
@@ -113,10 +140,16 @@ def test_schema_hash_follows_the_wire_not_the_docs_or_the_order(tmp_path):
     ranged = spec_with(tmp_path / "r", ("min = -16000, max = 16000", "min = -20000, max = 20000"))
     assert schema.load(ranged).schema_hash != base
     # Moving a request within the file changes PROTO_REQ_* indices, not the wire: same hash.
-    block = SPEC_TEXT[SPEC_TEXT.index('[[requests]]\nname = "PING"'):SPEC_TEXT.index('[[requests]]\nname = "SPIN"')]
+    block = SPEC_TEXT[SPEC_TEXT.index('[[requests]]\nname = "PING"') : SPEC_TEXT.index('[[requests]]\nname = "SPIN"')]
     (tmp_path / "o").mkdir()
-    moved = spec_with(tmp_path / "o", (block, ""), ('# ---------------------------------------------------------------- shared',
-                                                     block + '# ---------------------------------------------------------------- shared'))
+    moved = spec_with(
+        tmp_path / "o",
+        (block, ""),
+        (
+            "# ---------------------------------------------------------------- shared",
+            block + "# ---------------------------------------------------------------- shared",
+        ),
+    )
     assert schema.load(moved).requests[-1].name == "PING"
     assert schema.load(moved).schema_hash == base
 
@@ -155,12 +188,15 @@ int check(uint8_t req, uint8_t key) {
 """
 
 
-@pytest.mark.parametrize("compiler, flags, ext", [
-    ("gcc", ["-std=c99", "-Wpedantic"], "c"),
-    ("g++", ["-std=c++11"], "cpp"),
-    ("avr-gcc", ["-mmcu=atmega328p", "-Os", "-std=gnu99"], "c"),
-    ("avr-g++", ["-mmcu=atmega328p", "-Os"], "cpp"),
-])
+@pytest.mark.parametrize(
+    "compiler, flags, ext",
+    [
+        ("gcc", ["-std=c99", "-Wpedantic"], "c"),
+        ("g++", ["-std=c++11"], "cpp"),
+        ("avr-gcc", ["-mmcu=atmega328p", "-Os", "-std=gnu99"], "c"),
+        ("avr-g++", ["-mmcu=atmega328p", "-Os"], "cpp"),
+    ],
+)
 def test_header_and_frame_c_compile_warning_free(tmp_path, compiler, flags, ext):
     if shutil.which(compiler) is None:
         pytest.fail(f"{compiler} is not installed (make setup provisions it)")
@@ -177,8 +213,20 @@ def test_header_and_frame_c_compile_warning_free(tmp_path, compiler, flags, ext)
 
 def test_avr_tables_live_in_flash_not_ram(tmp_path):
     obj = tmp_path / "frame.o"
-    subprocess.run(["avr-gcc", "-mmcu=atmega328p", "-Os", "-std=gnu99", f"-I{ROOT / 'firmware' / 'core'}", "-c",
-                    str(ROOT / "firmware" / "core" / "frame.c"), "-o", str(obj)], check=True)
+    subprocess.run(
+        [
+            "avr-gcc",
+            "-mmcu=atmega328p",
+            "-Os",
+            "-std=gnu99",
+            f"-I{ROOT / 'firmware' / 'core'}",
+            "-c",
+            str(ROOT / "firmware" / "core" / "frame.c"),
+            "-o",
+            str(obj),
+        ],
+        check=True,
+    )
     sections = subprocess.run(["avr-size", "-A", str(obj)], capture_output=True, text=True, check=True).stdout
     sizes = {m[0]: int(m[1]) for m in re.findall(r"^(\.[\w.]+)\s+(\d+)", sections, re.M)}
     assert sizes.get(".data", 0) == 0 and sizes.get(".bss", 0) == 0

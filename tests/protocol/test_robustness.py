@@ -1,4 +1,5 @@
 """The decoder and the C receiver against garbage: property tests, random bytes, the native fuzzer."""
+
 import random
 import re
 import subprocess
@@ -70,7 +71,7 @@ def test_a_stream_split_anywhere_decodes_to_the_same_messages(stream, data):
 
 def _crc_ok(line: bytes) -> bool:
     tail = FRAME_TAIL.search(line)
-    return tail is not None and P.crc16(line[1:tail.start()]) == int(tail.group(1), 16)
+    return tail is not None and P.crc16(line[1 : tail.start()]) == int(tail.group(1), 16)
 
 
 def _spelling(message) -> bytes:

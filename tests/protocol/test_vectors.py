@@ -1,11 +1,12 @@
 """The conformance vectors, run through the host codec and through the native build of frame.c."""
+
 import subprocess
 from dataclasses import asdict
 
 import pytest
+from protocol_support import load_vectors, vector_bytes
 
 import spinrig.protocol as P
-from protocol_support import load_vectors, vector_bytes
 
 VECTORS = load_vectors()
 IDS = [f"{stem}:{v['name']}" for stem, v in VECTORS]
@@ -30,7 +31,7 @@ def test_host_decoder_matches_vector(vector):
 def test_host_decoder_byte_by_byte_matches_vector(vector):
     decoder = P.FrameDecoder()
     data = vector_bytes(vector)
-    messages = [m for i in range(len(data)) for m in decoder.feed(data[i:i + 1])]
+    messages = [m for i in range(len(data)) for m in decoder.feed(data[i : i + 1])]
     assert [m.to_dict() for m in messages] == vector["host"]["messages"]
     assert asdict(decoder.counters) == vector["host"]["counters"]
 
@@ -45,8 +46,9 @@ def test_encode_gives_the_vector_bytes(vector):
 
 
 def _run_driver(driver, commands):
-    out = subprocess.run([str(driver)], input="".join(c + "\n" for c in commands), capture_output=True,
-                         text=True, timeout=60)
+    out = subprocess.run(
+        [str(driver)], input="".join(c + "\n" for c in commands), capture_output=True, text=True, timeout=60
+    )
     assert out.returncode == 0, out.stderr
     answers = out.stdout.splitlines()
     assert len(answers) == len(commands), out.stdout + out.stderr
@@ -59,8 +61,10 @@ def test_native_parser_matches_every_vector(vector_driver):
     for (stem, v), answer in zip(VECTORS, answers):
         results, counters = answer.split("|")
         c = v["device"]["counters"]
-        expected = (";".join(v["device"]["results"]),
-                    f"{c['frames_ok']} {c['crc_errors']} {c['bad_frames']} {c['overruns']}")
+        expected = (
+            ";".join(v["device"]["results"]),
+            f"{c['frames_ok']} {c['crc_errors']} {c['bad_frames']} {c['overruns']}",
+        )
         if (results, counters) != expected:
             mismatches.append(f"{stem}:{v['name']}: got {results}|{counters}, expected {'|'.join(expected)}")
     assert not mismatches, "\n".join(mismatches)
@@ -73,17 +77,23 @@ def test_native_formatter_gives_the_vector_bytes(vector_driver):
         name = m["request"] or "?" if m["kind"] in ("ack", "nak") else m["name"]
         commands.append(" ".join(["format", m["kind"], str(m["seq"]), name, *map(str, m["fields"].values())]))
     answers = _run_driver(vector_driver, commands)
-    mismatches = [f"{v['name']}: got {bytes.fromhex(a) if a != 'NONE' else a!r}, expected {vector_bytes(v)!r}"
-                  for v, a in zip(ENCODE, answers) if a == "NONE" or bytes.fromhex(a) != vector_bytes(v)]
+    mismatches = [
+        f"{v['name']}: got {bytes.fromhex(a) if a != 'NONE' else a!r}, expected {vector_bytes(v)!r}"
+        for v, a in zip(ENCODE, answers)
+        if a == "NONE" or bytes.fromhex(a) != vector_bytes(v)
+    ]
     assert not mismatches, "\n".join(mismatches)
 
 
 def test_native_formatter_refuses_what_the_spec_does_not_allow(vector_driver):
     spin_fields = len(P.REQUESTS["SPIN"].reply)
-    answers = _run_driver(vector_driver, [
-        "format ack 1 SPIN " + " ".join(["1"] * (spin_fields + 1)),      # a field too many
-        "format event 1 TEL 1",                                          # too few fields
-        "format ack 1 NOSUCH 1",
-        "format request 1 SPIN " + " ".join(["-2147483648"] * 10),       # longer than MAX_FRAME_BYTES
-    ])
+    answers = _run_driver(
+        vector_driver,
+        [
+            "format ack 1 SPIN " + " ".join(["1"] * (spin_fields + 1)),  # a field too many
+            "format event 1 TEL 1",  # too few fields
+            "format ack 1 NOSUCH 1",
+            "format request 1 SPIN " + " ".join(["-2147483648"] * 10),  # longer than MAX_FRAME_BYTES
+        ],
+    )
     assert answers == ["NONE"] * 4

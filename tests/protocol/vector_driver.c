@@ -68,7 +68,8 @@ static void format(char *args) {
   char *name = strtok(NULL, " ");
   int32_t fields[PROTO_MAX_FIELDS + 1];
   uint8_t n = 0;
-  for (char *tok; (tok = strtok(NULL, " ")) != NULL && n <= PROTO_MAX_FIELDS;) fields[n++] = (int32_t)strtol(tok, NULL, 10);
+  for (char *tok; (tok = strtok(NULL, " ")) != NULL && n <= PROTO_MAX_FIELDS;)
+    fields[n++] = (int32_t)strtol(tok, NULL, 10);
   if (!kind || !seq_text || !name) {
     printf("BADCOMMAND\n");
     return;
@@ -101,10 +102,14 @@ int main(void) {
   static char line[LINE_MAX_CHARS];
   while (fgets(line, sizeof line, stdin)) {
     line[strcspn(line, "\r\n")] = '\0';
-    if (strncmp(line, "feed ", 5) == 0) feed(line + 5);
-    else if (strcmp(line, "feed") == 0) feed("");
-    else if (strncmp(line, "format ", 7) == 0) format(line + 7);
-    else printf("BADCOMMAND\n");
+    if (strncmp(line, "feed ", 5) == 0)
+      feed(line + 5);
+    else if (strcmp(line, "feed") == 0)
+      feed("");
+    else if (strncmp(line, "format ", 7) == 0)
+      format(line + 7);
+    else
+      printf("BADCOMMAND\n");
     fflush(stdout);
   }
   return 0;

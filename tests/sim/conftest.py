@@ -1,4 +1,5 @@
 """Fixtures for the simulation tests: no user profiles or RIG_* settings from the developer's machine."""
+
 import pytest
 
 
@@ -19,4 +20,5 @@ def show(request):
     def write(text):
         with capture.global_and_fixture_disabled():
             print(f"\n{text}", flush=True)
+
     return write

@@ -1,9 +1,11 @@
 """The bounce laws: the identities of the physics notes, energy, continuity, the negative-slip branch."""
+
 import math
 
-from hypothesis import given, settings, strategies as st
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from spinrig import sim
 from spinrig.sim.bounce import grip, impulses, roll, slide
@@ -13,9 +15,16 @@ LAWS = {"slide": slide, "roll": roll, "grip": grip}
 
 velocity = st.floats(0.2, 15.0)
 drop = st.floats(0.2, 10.0)
-rim = st.floats(-10.0, 10.0)          # R omega (m/s), > 0 topspin
-ball = st.fixed_dictionaries(dict(mu=st.floats(0.05, 1.5), e_y=st.floats(0.1, 1.0), k=st.floats(0.3, 1.0),
-                                  g=st.just(9.81), contact_time=st.floats(0.0, 0.01)))
+rim = st.floats(-10.0, 10.0)  # R omega (m/s), > 0 topspin
+ball = st.fixed_dictionaries(
+    dict(
+        mu=st.floats(0.05, 1.5),
+        e_y=st.floats(0.1, 1.0),
+        k=st.floats(0.3, 1.0),
+        g=st.just(9.81),
+        contact_time=st.floats(0.0, 0.01),
+    )
+)
 
 
 def energy(vx, vy, r_omega, k, horizontal_only=False):
@@ -70,7 +79,7 @@ def test_the_change_of_law_at_the_sliding_threshold_is_continuous(e_x, sign):
     above = grip(r_omega + sign * threshold * (1 + 1e-9), vy1, r_omega, **BALL, e_x=e_x)
     assert np.allclose(below, above, atol=1e-7)
     slid = slide(r_omega + sign * threshold * (1 + 1e-9), vy1, r_omega, **BALL)
-    assert np.allclose(above, slid, atol=1e-12)          # beyond the threshold: sliding throughout
+    assert np.allclose(above, slid, atol=1e-12)  # beyond the threshold: sliding throughout
 
 
 def test_slide_with_positive_slip_slows_the_ball_and_adds_topspin():

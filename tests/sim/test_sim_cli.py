@@ -1,16 +1,17 @@
 """`rig predict`, `rig table`, `rig aim`: output, JSON/CSV, plots, and one-line errors with exit 2."""
+
 import csv
 import io
 import json
-from pathlib import Path
 import subprocess
 import sys
+from pathlib import Path
 
-from click.testing import CliRunner
 import pytest
+from click.testing import CliRunner
 
+import spinrig.host.cli.simulation as cli
 from spinrig import sim
-from spinrig.sim import cli
 from spinrig.sim.datasets import essay_table1, essay_table4
 from spinrig.sim.profiles import MODELS
 
@@ -63,8 +64,23 @@ def test_predict_json_carries_the_uncertainty_when_asked(method):
 
 
 def test_model_options_reach_the_simulation():
-    doc = json.loads(run(cli.predict, 8, "--model", "grip", "--aero", "cross", "--profile", "physics",
-                         "--set", "e_x=0.4", "--set", "mu=0.5", "--json").output)
+    doc = json.loads(
+        run(
+            cli.predict,
+            8,
+            "--model",
+            "grip",
+            "--aero",
+            "cross",
+            "--profile",
+            "physics",
+            "--set",
+            "e_x=0.4",
+            "--set",
+            "mu=0.5",
+            "--json",
+        ).output
+    )
     expected = sim.predict(8, model="grip", aero="cross", profile="physics", e_x=0.4, mu=0.5)
     assert doc["distance_m"] == expected.distance_m and doc["model"] == "grip"
 
@@ -82,41 +98,59 @@ def _unreachable_message(distance_m):
     return str(err.value)
 
 
-@pytest.mark.parametrize("args, message", [
-    (("predict", 99), "spin must be between -16 and 16 Hz (negative = backspin), got 99"),
-    (("predict", "fast"), "spin must be a number of Hz"),
-    (("predict", 5, "--set", "friction=1"), "unknown parameter 'friction'; valid: mass, radius"),
-    (("predict", 5, "--set", "mu=abc"), "mu=abc: 'abc' is not a number"),
-    (("predict", 5, "--set", "mu"), "expected NAME=VALUE"),
-    (("predict", 5, "--set", "e_y=3"), "e_y=3 is out of range 0.05..1"),
-    (("predict", 5, "--profile", "nope"), "unknown profile 'nope'; available: physics, rig"),
-    (("predict", 5, "--model", "bouncy"), "'bouncy' is not one of"),
-    (("table", "--from", 5, "--to", -5), "--from 5 is above --to -5"),
-    (("table", "--to", 20), "spin must be between -16 and 16 Hz"),
-    (("table", "--csv", "--json"), "choose one of --csv and --json"),
-    (("aim", 9), _unreachable_message(9)),
-    (("aim", -1), "distance must be positive"),
-    (("predict", -16, "--set", "mass=0.01", "--set", "radius=0.15", "--set", "rho=2", "--set", "speed=30",
-      "--profile", "physics"), "does not come down"),
-])
+@pytest.mark.parametrize(
+    "args, message",
+    [
+        (("predict", 99), "spin must be between -16 and 16 Hz (negative = backspin), got 99"),
+        (("predict", "fast"), "spin must be a number of Hz"),
+        (("predict", 5, "--set", "friction=1"), "unknown parameter 'friction'; valid: mass, radius"),
+        (("predict", 5, "--set", "mu=abc"), "mu=abc: 'abc' is not a number"),
+        (("predict", 5, "--set", "mu"), "expected NAME=VALUE"),
+        (("predict", 5, "--set", "e_y=3"), "e_y=3 is out of range 0.05..1"),
+        (("predict", 5, "--profile", "nope"), "unknown profile 'nope'; available: physics, rig"),
+        (("predict", 5, "--model", "bouncy"), "'bouncy' is not one of"),
+        (("table", "--from", 5, "--to", -5), "--from 5 is above --to -5"),
+        (("table", "--to", 20), "spin must be between -16 and 16 Hz"),
+        (("table", "--csv", "--json"), "choose one of --csv and --json"),
+        (("aim", 9), _unreachable_message(9)),
+        (("aim", -1), "distance must be positive"),
+        (
+            (
+                "predict",
+                -16,
+                "--set",
+                "mass=0.01",
+                "--set",
+                "radius=0.15",
+                "--set",
+                "rho=2",
+                "--set",
+                "speed=30",
+                "--profile",
+                "physics",
+            ),
+            "does not come down",
+        ),
+    ],
+)
 def test_bad_input_exits_2_with_one_line(args, message):
-    out = subprocess.run([str(RIG), *map(str, args)], capture_output=True, text=True,
-                         timeout=60)
+    out = subprocess.run([str(RIG), *map(str, args)], capture_output=True, text=True, timeout=60)
     assert out.returncode == 2, out
     assert out.stdout == ""
     assert len(out.stderr.strip().splitlines()) == 1 and message in out.stderr, out.stderr
 
 
 def test_rig_predict_runs_as_a_process_and_prints_one_json_object():
-    out = subprocess.run([str(RIG), "predict", "10", "--json"], capture_output=True,
-                         text=True, timeout=60)
+    out = subprocess.run([str(RIG), "predict", "10", "--json"], capture_output=True, text=True, timeout=60)
     assert out.returncode == 0, out.stderr
     assert json.loads(out.stdout)["distance_m"] == pytest.approx(sim.predict(10).distance_m, abs=1e-12)
 
 
 def test_a_single_prediction_loads_neither_numpy_nor_scipy_nor_matplotlib():
-    code = ("import sys, spinrig.host.cli, spinrig.sim.cli, spinrig.sim; spinrig.sim.predict(10, trajectory=True); "
-            "print(sorted(m for m in ('numpy', 'scipy', 'matplotlib') if m in sys.modules))")
+    code = (
+        "import sys, spinrig.host.cli.main, spinrig.host.cli.simulation, spinrig.sim; spinrig.sim.predict(10, trajectory=True); "
+        "print(sorted(m for m in ('numpy', 'scipy', 'matplotlib') if m in sys.modules))"
+    )
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60)
     assert out.stdout.strip() == "[]", out
 
@@ -136,8 +170,9 @@ def test_table_human_output_is_an_aligned_table():
 
 
 def test_table_with_uncertainty_gives_the_essays_columns_in_essay_mode():
-    rows = json.loads(run(cli.table, "--model", "essay", "--from", 8, "--to", 10, "--uncertainty", "minmax",
-                          "--json").output)
+    rows = json.loads(
+        run(cli.table, "--model", "essay", "--from", 8, "--to", 10, "--uncertainty", "minmax", "--json").output
+    )
     printed = {t.spin_hz: t for t in essay_table1()}
     for row in rows:
         assert abs(row["min_m"] - printed[row["spin_hz"]].min_m) < 0.0025
@@ -169,9 +204,18 @@ def test_table_measured_puts_table_4_beside_every_model():
 
 def test_table_measured_states_the_fit_figures_a_user_profile_records():
     """A calibrated profile records fewer figures than the shipped one; the note gives those it has."""
-    sim.save_user_profile("court", {"mu": 0.41}, description="x", provenance={
-        "session": "court-3", "rms_m": 0.091, "loo_rms_m": 0.104, "loo_setting_rms_m": 0.0812,
-        "method": "least squares"})
+    sim.save_user_profile(
+        "court",
+        {"mu": 0.41},
+        description="x",
+        provenance={
+            "session": "court-3",
+            "rms_m": 0.091,
+            "loo_rms_m": 0.104,
+            "loo_setting_rms_m": 0.0812,
+            "method": "least squares",
+        },
+    )
     result = run(cli.table, "--measured", "--profile", "court")
     assert result.exit_code == 0, result.output
     assert "Profile court was fitted to session court-3:" in result.output
@@ -187,7 +231,8 @@ def test_aim_finds_the_spin_and_prints_it():
 
 
 def test_the_groups_json_option_is_honoured():
-    from spinrig.host.cli import cli as rig
+    from spinrig.host.cli.main import cli as rig
+
     result = CliRunner().invoke(rig, ["--json", "predict", "-4"])
     assert result.exit_code == 0, result.output
     assert json.loads(result.output)["spin_hz"] == -4
@@ -210,12 +255,14 @@ def test_plots_are_written(tmp_path):
 def drawn(monkeypatch):
     """The figures the plots save, kept open for inspection (their PNGs are still written)."""
     import matplotlib.figure
+
     figures = []
     save = matplotlib.figure.Figure.savefig
 
     def keep(fig, *args, **kwargs):
         figures.append(fig)
         return save(fig, *args, **kwargs)
+
     monkeypatch.setattr(matplotlib.figure.Figure, "savefig", keep)
     return figures
 
@@ -234,11 +281,13 @@ def test_the_trajectory_plot_draws_the_asked_uncertainty_at_the_second_bounce(tm
     assert not [c for c in drawn[-1].axes[0].containers if c.has_xerr], "no bar without --uncertainty"
 
 
-@pytest.mark.parametrize("method, low_key, high_key", [("minmax", "min_m", "max_m"),
-                                                       ("mc", "ci95_low_m", "ci95_high_m")])
+@pytest.mark.parametrize(
+    "method, low_key, high_key", [("minmax", "min_m", "max_m"), ("mc", "ci95_low_m", "ci95_high_m")]
+)
 def test_the_table_plot_shades_the_asked_uncertainty(tmp_path, drawn, method, low_key, high_key):
-    rows = json.loads(run(cli.table, "--step", "4", "--uncertainty", method, "--json",
-                          "--plot", tmp_path / "g.png").output)
+    rows = json.loads(
+        run(cli.table, "--step", "4", "--uncertainty", method, "--json", "--plot", tmp_path / "g.png").output
+    )
     (ax,) = drawn[-1].axes
     (band,) = ax.collections
     edge = band.get_paths()[0].vertices

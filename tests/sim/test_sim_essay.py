@@ -1,9 +1,10 @@
 """model="essay": Table 1 of the essay, its min/max columns, and the program itself, reproduced."""
+
 import math
 
 import pytest
-
 import sim_essay_program
+
 from spinrig import sim
 from spinrig.sim import essay
 from spinrig.sim.datasets import essay_table1
@@ -38,17 +39,22 @@ def test_matches_the_transcribed_program_step_for_step(spin):
 
 def test_matches_the_transcribed_program_with_changed_constants():
     recipe = essay.EXTREMES["min"]
-    first, distance = sim_essay_program.run(4.0, True, Mass=recipe["mass"], Radius=recipe["radius"],
-                                            VerticalDistance=recipe["height"],
-                                            CoefficientofRestitution=recipe["e_y"],
-                                            CoefficientofFriction=recipe["mu"])
+    first, distance = sim_essay_program.run(
+        4.0,
+        True,
+        Mass=recipe["mass"],
+        Radius=recipe["radius"],
+        VerticalDistance=recipe["height"],
+        CoefficientofRestitution=recipe["e_y"],
+        CoefficientofFriction=recipe["mu"],
+    )
     assert abs(sim.predict(4, model="essay", **recipe).distance_m - distance) < 1e-6
 
 
 def test_the_10_hz_jump_is_the_rolling_formula_throwing_the_ball_faster_than_it_came():
     before, after = sim.predict(8, model="essay"), sim.predict(10, model="essay")
     assert before.bounce_velocity.vx_out < before.bounce_velocity.vx_in
-    assert after.bounce_velocity.vx_out > 2 * after.bounce_velocity.vx_in       # ~9.8 vs 4.6 m/s
+    assert after.bounce_velocity.vx_out > 2 * after.bounce_velocity.vx_in  # ~9.8 vs 4.6 m/s
     radius, k = 0.0325, 2 / 3
     rolling = (after.bounce_velocity.vx_in + k * radius * 2 * math.pi * 10) / (1 + k)
     assert rolling < after.bounce_velocity.vx_in < after.bounce_velocity.vx_out
@@ -61,7 +67,18 @@ def test_zero_spin_is_the_limit_of_vanishing_spin():
 
 def test_ignores_what_the_program_does_not_have():
     base = sim.predict(-10, model="essay").distance_m
-    assert sim.predict(-10, model="essay", profile="physics", aero="stepanek",
-                       launch_vy_per_hz=0.1, launch_vy_per_hz2=0.005, angle_deg=10, e_x=0.5).distance_m == base
+    assert (
+        sim.predict(
+            -10,
+            model="essay",
+            profile="physics",
+            aero="stepanek",
+            launch_vy_per_hz=0.1,
+            launch_vy_per_hz2=0.005,
+            angle_deg=10,
+            e_x=0.5,
+        ).distance_m
+        == base
+    )
     with pytest.raises(ValueError, match="unknown parameter"):
         sim.predict(-10, model="essay", spin_decay=0.1)

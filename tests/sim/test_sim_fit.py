@@ -1,4 +1,5 @@
 """fit_parameters and the shipped `rig` profile it produced."""
+
 import numpy as np
 import pytest
 
@@ -30,27 +31,36 @@ def test_the_profile_text_loads_back_as_the_fit(rig_fit, tmp_path):
 
 
 def test_the_rig_fit_reports_residuals_and_leave_one_setting_out_rms(rig_fit, show):
-    show(f"sim rig fit: {rig_fit.values} ± {rig_fit.standard_errors}; RMS {rig_fit.rms_m:.4f} m per shot, "
-         f"LOO {rig_fit.loo_rms_m:.4f} m; setting means LOO {rig_fit.loo_setting_rms_m:.4f} m")
+    show(
+        f"sim rig fit: {rig_fit.values} ± {rig_fit.standard_errors}; RMS {rig_fit.rms_m:.4f} m per shot, "
+        f"LOO {rig_fit.loo_rms_m:.4f} m; setting means LOO {rig_fit.loo_setting_rms_m:.4f} m"
+    )
     assert rig_fit.n_points == 27 and rig_fit.n_groups == 9
     assert len(rig_fit.residuals_m) == 27
-    assert rig_fit.rms_m == pytest.approx(np.sqrt(np.mean(rig_fit.residuals_m ** 2)))
+    assert rig_fit.rms_m == pytest.approx(np.sqrt(np.mean(rig_fit.residuals_m**2)))
     assert rig_fit.rms_m < rig_fit.loo_rms_m < 0.12
     assert rig_fit.setting_rms_m < rig_fit.loo_setting_rms_m <= 0.08
-    assert abs(rig_fit.correlation[0][1]) < 0.5          # mu and the launcher kick are separable
+    assert abs(rig_fit.correlation[0][1]) < 0.5  # mu and the launcher kick are separable
 
 
 def test_the_shipped_kick_predicts_left_out_settings_better_than_one_in_proportion_to_spin(rig_fit, show):
     """MODEL.md's comparison: same data and number of parameters, only the kick's form differs."""
     from spinrig.sim.datasets import essay_trials
+
     trials = essay_trials()
-    linear = fit_parameters([t.spin_hz for t in trials], [t.distance_m for t in trials], ("mu", "launch_vy_per_hz"),
-                            groups=[t.setting_hz for t in trials])
-    show(f"sim kick in proportion to spin: {linear.values}; setting means RMS {linear.setting_rms_m:.4f}, "
-         f"LOO {linear.loo_setting_rms_m:.4f} m (shipped, spin squared: {rig_fit.loo_setting_rms_m:.4f} m)")
+    linear = fit_parameters(
+        [t.spin_hz for t in trials],
+        [t.distance_m for t in trials],
+        ("mu", "launch_vy_per_hz"),
+        groups=[t.setting_hz for t in trials],
+    )
+    show(
+        f"sim kick in proportion to spin: {linear.values}; setting means RMS {linear.setting_rms_m:.4f}, "
+        f"LOO {linear.loo_setting_rms_m:.4f} m (shipped, spin squared: {rig_fit.loo_setting_rms_m:.4f} m)"
+    )
     assert rig_fit.loo_setting_rms_m < linear.loo_setting_rms_m - 0.01
     assert rig_fit.loo_rms_m < linear.loo_rms_m and rig_fit.rms_m < linear.rms_m
-    assert linear.loo_setting_rms_m > 0.08                # why the default changed
+    assert linear.loo_setting_rms_m > 0.08  # why the default changed
 
 
 def test_recovers_known_parameters_from_noise_free_data():
@@ -73,6 +83,7 @@ def test_fixed_parameters_are_held_and_other_models_can_be_fitted():
 
 def test_refuses_parameters_the_essay_data_cannot_determine():
     from spinrig.sim.datasets import essay_trials
+
     trials = essay_trials()
     spins = [t.spin_hz for t in trials]
     distances = [t.distance_m for t in trials]

@@ -1,4 +1,5 @@
 """Flight and whole predictions: closed forms, a converged reference, symmetry, continuity in spin."""
+
 import math
 import zlib
 
@@ -29,7 +30,9 @@ def test_vacuum_launch_at_an_angle_matches_the_ballistic_formula(angle, speed, h
     assert abs(r.flight_times_s[0] - t) < 1e-12
 
 
-@pytest.mark.parametrize("model, vx2, x2", [("roll", 3.000, 3.8301), ("grip", 3.000, 3.8301), ("slide", 0.4039, 2.4373)])
+@pytest.mark.parametrize(
+    "model, vx2, x2", [("roll", 3.000, 3.8301), ("grip", 3.000, 3.8301), ("slide", 0.4039, 2.4373)]
+)
 def test_vacuum_second_contact_follows_from_the_bounce_velocities(model, vx2, x2):
     r = sim.predict(0, model=model, **VACUUM)
     v = r.bounce_velocity
@@ -39,16 +42,27 @@ def test_vacuum_second_contact_follows_from_the_bounce_velocities(model, vx2, x2
     assert r.distance_m == pytest.approx(x2, abs=1e-4)
 
 
-JITTER = dict(mass=(0.05, 0.065), radius=(0.03, 0.035), rho=(0.9, 1.3), height=(0.5, 2.0), speed=(2.0, 15.0),
-              angle_deg=(-10.0, 20.0), launch_vy_per_hz=(-0.1, 0.1),
-              launch_vy_per_hz2=(-0.006, 0.006), e_y=(0.4, 0.9), mu=(0.1, 1.0),
-              e_x=(0.0, 1.0), k=(0.4, 0.8), contact_time=(0.0, 0.01))
+JITTER = dict(
+    mass=(0.05, 0.065),
+    radius=(0.03, 0.035),
+    rho=(0.9, 1.3),
+    height=(0.5, 2.0),
+    speed=(2.0, 15.0),
+    angle_deg=(-10.0, 20.0),
+    launch_vy_per_hz=(-0.1, 0.1),
+    launch_vy_per_hz2=(-0.006, 0.006),
+    e_y=(0.4, 0.9),
+    mu=(0.1, 1.0),
+    e_x=(0.0, 1.0),
+    k=(0.4, 0.8),
+    contact_time=(0.0, 0.01),
+)
 
 
 @pytest.mark.parametrize("model", ["slide", "roll", "grip"])
 @pytest.mark.parametrize("aero", ["stepanek", "cross"])
 def test_agrees_with_a_converged_reference_over_spins_and_jittered_parameters(model, aero, show):
-    rng = np.random.default_rng(zlib.crc32(f"{model}/{aero}".encode()))   # hash() differs per process
+    rng = np.random.default_rng(zlib.crc32(f"{model}/{aero}".encode()))  # hash() differs per process
     n = 48
     spins = np.linspace(-16, 16, n) + rng.uniform(-0.3, 0.3, n)
     jitter = {k: rng.uniform(a, b, n) for k, (a, b) in JITTER.items()}
@@ -58,8 +72,13 @@ def test_agrees_with_a_converged_reference_over_spins_and_jittered_parameters(mo
         p = {**DEFAULTS, **{k: float(v[i]) for k, v in jitter.items()}}
         x1, x2 = reference.distance(float(spins[i]), p, model, aero)
         single = sim.predict(float(spins[i]), model=model, aero=aero, profile="physics", **p)
-        worst = max(worst, abs(batch.distance_m[i] - x2), abs(single.distance_m - x2),
-                    abs(batch.first_bounce_m[i] - x1), abs(single.first_bounce_m - x1))
+        worst = max(
+            worst,
+            abs(batch.distance_m[i] - x2),
+            abs(single.distance_m - x2),
+            abs(batch.first_bounce_m[i] - x1),
+            abs(single.first_bounce_m - x1),
+        )
     show(f"sim accuracy vs DOP853 reference, {model}/{aero}, {n} jittered cases: max |error| {worst:.1e} m")
     assert worst <= 1e-6
 
@@ -82,8 +101,8 @@ def test_contact_is_located_on_the_ground_not_at_the_first_step_below():
 
 def test_scalar_and_vector_paths_agree_to_the_integration_accuracy():
     spins = np.linspace(-16, 16, 41)
-    batch = sim.predict_many(spins)            # lanes share the step count of the longest flight
-    small = sim.predict_many(spins[:8])        # a small batch runs as a loop over floats
+    batch = sim.predict_many(spins)  # lanes share the step count of the longest flight
+    small = sim.predict_many(spins[:8])  # a small batch runs as a loop over floats
     for i, spin in enumerate(spins):
         one = sim.predict(spin)
         assert abs(one.distance_m - batch.distance_m[i]) < 5e-8
@@ -97,7 +116,7 @@ def test_predict_many_broadcasts_spins_against_parameter_arrays():
     batch = sim.predict_many([[-10.0], [10.0]], mu=np.array([0.3, 0.4, 0.5]))
     assert batch.distance_m.shape == (2, 3)
     assert batch.distance_m[0, 1] == pytest.approx(sim.predict(-10, mu=0.4).distance_m, abs=1e-10)
-    assert np.all(np.diff(batch.distance_m, axis=1) < 0)     # more friction, shorter second flight
+    assert np.all(np.diff(batch.distance_m, axis=1) < 0)  # more friction, shorter second flight
 
 
 def test_zero_spin_takes_the_coefficient_limits_without_dividing_by_zero():
@@ -112,8 +131,8 @@ def test_zero_spin_takes_the_coefficient_limits_without_dividing_by_zero():
 def test_rewritten_coefficients_equal_the_published_forms(s):
     for co in AERO.values():
         cd, cl = drag_lift(-s, co)
-        assert cd == pytest.approx(co.cd0 + 1 / (co.cd_a + co.cd_b * s ** -2.5) ** 0.4, rel=1e-13)
-        assert -cl == pytest.approx(1 / (co.cl_a + co.cl_b / s), rel=1e-13)   # backspin: signed lift < 0
+        assert cd == pytest.approx(co.cd0 + 1 / (co.cd_a + co.cd_b * s**-2.5) ** 0.4, rel=1e-13)
+        assert -cl == pytest.approx(1 / (co.cl_a + co.cl_b / s), rel=1e-13)  # backspin: signed lift < 0
 
 
 def test_magnus_force_is_antisymmetric_in_spin_and_perpendicular_to_the_velocity():
@@ -122,10 +141,10 @@ def test_magnus_force_is_antisymmetric_in_spin_and_perpendicular_to_the_velocity
     v = math.hypot(vx, vy)
     back = acceleration_function(-1.5, c, 9.81, AERO["stepanek"])(vx, vy)
     top = acceleration_function(1.5, c, 9.81, AERO["stepanek"])(vx, vy)
-    lift = ((back[0] - top[0]) / 2, (back[1] - top[1]) / 2)        # backspin lift = + half the difference
+    lift = ((back[0] - top[0]) / 2, (back[1] - top[1]) / 2)  # backspin lift = + half the difference
     drag = ((back[0] + top[0]) / 2, (back[1] + top[1]) / 2 + 9.81)
-    assert abs(lift[0] * vx + lift[1] * vy) < 1e-12                  # perpendicular to the motion
-    assert lift[1] > 0                                               # backspin lifts a forward-moving ball
+    assert abs(lift[0] * vx + lift[1] * vy) < 1e-12  # perpendicular to the motion
+    assert lift[1] > 0  # backspin lifts a forward-moving ball
     cd, cl = drag_lift(1.5 / v, AERO["stepanek"])
     assert math.hypot(*lift) == pytest.approx(c * v * v * cl, rel=1e-12)
     assert abs(drag[0] * vy - drag[1] * vx) < 1e-12 and drag[0] < 0  # antiparallel to the motion
@@ -150,10 +169,10 @@ def test_backspin_flies_further_than_topspin_before_the_first_bounce():
 @pytest.mark.parametrize("model", ["slide", "roll", "grip"])
 @pytest.mark.parametrize("profile", ["physics", "rig"])
 def test_physics_models_are_continuous_in_spin(model, profile):
-    spins = np.linspace(-16, 16, 641)                     # 0.05 Hz apart
+    spins = np.linspace(-16, 16, 641)  # 0.05 Hz apart
     d = sim.predict_many(spins, model=model, profile=profile, e_x=0.3).distance_m
     assert np.all(np.isfinite(d))
-    assert np.max(np.abs(np.diff(d))) < 0.005             # the essay's program jumps 3.6 m at 10 Hz
+    assert np.max(np.abs(np.diff(d))) < 0.005  # the essay's program jumps 3.6 m at 10 Hz
 
 
 @pytest.mark.parametrize("profile", ["physics", "rig"])

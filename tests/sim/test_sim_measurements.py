@@ -1,4 +1,5 @@
 """The essay's measured Tables 2-4 as data, and every model against them."""
+
 import numpy as np
 import pytest
 
@@ -33,10 +34,10 @@ def _rms(model, profile):
 def test_every_model_against_table_4(show):
     rms = {(model, profile): _rms(model, profile) for model in MODELS for profile in ("physics", "rig")}
     show("sim RMS vs essay Table 4 (m): " + ", ".join(f"{m}/{p} {v:.3f}" for (m, p), v in rms.items()))
-    assert rms["slide", "rig"] < 0.07                     # the fitted default is within the scatter
+    assert rms["slide", "rig"] < 0.07  # the fitted default is within the scatter
     assert rms["slide", "rig"] == min(rms.values())
-    assert rms["slide", "physics"] > 0.9                  # mu = 0.654 lands ~1 m short
-    assert rms["essay", "physics"] > 1.0                  # the 10 Hz artifact
+    assert rms["slide", "physics"] > 0.9  # mu = 0.654 lands ~1 m short
+    assert rms["essay", "physics"] > 1.0  # the 10 Hz artifact
 
 
 def test_with_the_essays_constants_slide_lands_a_metre_short_of_the_rig():
@@ -46,8 +47,10 @@ def test_with_the_essays_constants_slide_lands_a_metre_short_of_the_rig():
 
 def test_roll_and_grip_predict_topspin_further_but_the_rig_measured_the_opposite():
     for model in ("roll", "grip"):
-        assert sim.predict(12, model=model, profile="physics").distance_m > \
-            sim.predict(-12, model=model, profile="physics").distance_m
+        assert (
+            sim.predict(12, model=model, profile="physics").distance_m
+            > sim.predict(-12, model=model, profile="physics").distance_m
+        )
     table = essay_table4()
     assert table[-1].distance_m < table[0].distance_m
 
@@ -57,6 +60,6 @@ def test_the_fitted_launcher_kick_matches_the_essays_estimate():
     rig = sim.load_profile("rig")
     per_hz2, se = rig.params["launch_vy_per_hz2"], rig.uncertainty["launch_vy_per_hz2"]
     for spin, essay_m_s in ((10, 0.45), (12, 0.55)):
-        assert abs(per_hz2 * spin ** 2 - essay_m_s) < 2 * se * spin ** 2
-    assert rig.params["mu"] < 0.654                       # an effective friction, below the sliding one
-    assert rig.provenance["loo_setting_rms_m"] <= 0.08    # the issue's target
+        assert abs(per_hz2 * spin**2 - essay_m_s) < 2 * se * spin**2
+    assert rig.params["mu"] < 0.654  # an effective friction, below the sliding one
+    assert rig.provenance["loo_setting_rms_m"] <= 0.08  # the issue's target

@@ -1,4 +1,5 @@
 """The terminal picture of a flight."""
+
 from spinrig import sim
 from spinrig.sim.picture import render_trajectory
 
@@ -20,7 +21,7 @@ def test_the_path_descends_from_the_launch_point_to_the_first_bounce():
     lines = render_trajectory(sim.predict(0, trajectory=True), width=60, height=12).splitlines()
     launch_row = next(i for i, line in enumerate(lines) if "●" in line)
     first_col = lines[-2].index("×")
-    rows_with_path = [i for i, line in enumerate(lines[:-2]) if "·" in line[:first_col + 1]]
+    rows_with_path = [i for i, line in enumerate(lines[:-2]) if "·" in line[: first_col + 1]]
     assert rows_with_path[0] <= launch_row + 1 and rows_with_path[-1] == len(lines) - 3
 
 

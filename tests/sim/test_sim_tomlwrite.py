@@ -1,20 +1,30 @@
 """sim/tomlwrite.py: tomllib reads back every document the writer produces, unchanged."""
+
 import math
 import tomllib
 
-from hypothesis import given, settings, strategies as st
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from spinrig.sim.tomlwrite import dumps
 
 KEYS = st.text(max_size=8)
-SCALARS = (st.booleans() | st.integers(-2**63, 2**63 - 1) | st.text(max_size=12)
-           | st.floats(allow_nan=False, allow_infinity=False))
-VALUES = st.recursive(SCALARS, lambda inner: st.lists(inner, max_size=4) | st.dictionaries(KEYS, inner, max_size=3),
-                      max_leaves=12)
-TABLES = st.recursive(st.dictionaries(KEYS, VALUES, max_size=4),
-                      lambda inner: st.dictionaries(KEYS, VALUES | inner, max_size=4), max_leaves=6)
+SCALARS = (
+    st.booleans()
+    | st.integers(-(2**63), 2**63 - 1)
+    | st.text(max_size=12)
+    | st.floats(allow_nan=False, allow_infinity=False)
+)
+VALUES = st.recursive(
+    SCALARS, lambda inner: st.lists(inner, max_size=4) | st.dictionaries(KEYS, inner, max_size=3), max_leaves=12
+)
+TABLES = st.recursive(
+    st.dictionaries(KEYS, VALUES, max_size=4),
+    lambda inner: st.dictionaries(KEYS, VALUES | inner, max_size=4),
+    max_leaves=6,
+)
 
 
 @settings(max_examples=300, deadline=None)
@@ -31,14 +41,25 @@ def test_a_header_with_control_characters_is_refused():
 
 
 def test_control_characters_and_del_are_escaped():
-    text = dumps({"t": {"s": "tab\t nul\x00 del\x7f bell\x07 quote\" back\\ é"}})
+    text = dumps({"t": {"s": 'tab\t nul\x00 del\x7f bell\x07 quote" back\\ é'}})
     assert "\x7f" not in text and "\x00" not in text
-    assert tomllib.loads(text)["t"]["s"] == "tab\t nul\x00 del\x7f bell\x07 quote\" back\\ é"
+    assert tomllib.loads(text)["t"]["s"] == 'tab\t nul\x00 del\x7f bell\x07 quote" back\\ é'
 
 
 def test_numpy_values_and_special_floats():
-    doc = tomllib.loads(dumps({"t": {"a": np.array([[1.5, 2.0]]), "n": np.int64(3), "b": np.bool_(False),
-                                     "inf": -math.inf, "nan": math.nan}}))["t"]
+    doc = tomllib.loads(
+        dumps(
+            {
+                "t": {
+                    "a": np.array([[1.5, 2.0]]),
+                    "n": np.int64(3),
+                    "b": np.bool_(False),
+                    "inf": -math.inf,
+                    "nan": math.nan,
+                }
+            }
+        )
+    )["t"]
     assert doc["a"] == [[1.5, 2.0]] and doc["n"] == 3 and doc["b"] is False
     assert doc["inf"] == -math.inf and math.isnan(doc["nan"])
 

@@ -1,4 +1,5 @@
 """Uncertainty (minmax corners, Monte Carlo) and aim (the inverse problem)."""
+
 import subprocess
 import sys
 
@@ -13,9 +14,12 @@ def test_minmax_brackets_the_nominal_and_uses_every_corner():
     u = sim.uncertainty(-10, method="minmax", profile="physics")
     assert u.min_m < u.nominal_m < u.max_m
     assert u.n == 2 ** len(u.varied) + 1
-    d = [sim.predict(-10, profile="physics", **{name: sim.PARAMETERS[name].default + sign * pm
-                                                  for name, pm in u.varied.items()}).distance_m
-         for sign in (-1, 1)]
+    d = [
+        sim.predict(
+            -10, profile="physics", **{name: sim.PARAMETERS[name].default + sign * pm for name, pm in u.varied.items()}
+        ).distance_m
+        for sign in (-1, 1)
+    ]
     assert u.min_m <= min(d) and max(d) <= u.max_m
 
 
@@ -32,8 +36,16 @@ def test_monte_carlo_matches_linear_error_propagation():
     spread = rig.plus_minus()
     names = list(spread)
     base = rig.values()
-    sens = np.array([(sim.predict(6, **{k: base[k] + 1e-3 * spread[k]}).distance_m
-                      - sim.predict(6, **{k: base[k] - 1e-3 * spread[k]}).distance_m) / (2e-3) for k in names])
+    sens = np.array(
+        [
+            (
+                sim.predict(6, **{k: base[k] + 1e-3 * spread[k]}).distance_m
+                - sim.predict(6, **{k: base[k] - 1e-3 * spread[k]}).distance_m
+            )
+            / (2e-3)
+            for k in names
+        ]
+    )
     corr = np.eye(len(names))
     fitted = [names.index(k) for k in rig.correlation["names"]]
     corr[np.ix_(fitted, fitted)] = rig.correlation["matrix"]
@@ -74,8 +86,11 @@ def test_aim_returns_every_spin_when_several_land_there():
 
 
 def test_aim_does_not_take_a_jump_for_a_solution():
-    with pytest.raises(sim.Unreachable, match=r"4.500 m is unreachable; reachable ranges are 3\.\d+\.\.3\.262, "
-                                              r"5\.609\.\.6\.\d+ m"):
+    with pytest.raises(
+        sim.Unreachable,
+        match=r"4.500 m is unreachable; reachable ranges are 3\.\d+\.\.3\.262, "
+        r"5\.609\.\.6\.\d+ m",
+    ):
         sim.aim(4.5, model="essay")
 
 
@@ -83,13 +98,16 @@ def test_unreachable_distance_gives_the_reachable_range():
     with pytest.raises(sim.Unreachable) as err:
         sim.aim(2.0)
     batch = sim.predict_many(np.linspace(-16, 16, 321))
-    assert str(err.value) == (f"2.000 m is unreachable; reachable range is {batch.distance_m.min():.3f}.."
-                              f"{batch.distance_m.max():.3f} m")
+    assert str(err.value) == (
+        f"2.000 m is unreachable; reachable range is {batch.distance_m.min():.3f}..{batch.distance_m.max():.3f} m"
+    )
 
 
 def test_the_functions_stay_reachable_after_their_error_and_result_classes():
     """sim.aim / sim.uncertainty share their module's name; a fresh process shows the import order is harmless."""
-    code = ("from spinrig import sim; sim.Unreachable; sim.Uncertainty; "
-            "print(sim.aim(3.3) == sorted(sim.aim(3.3)), sim.uncertainty(0).method)")
+    code = (
+        "from spinrig import sim; sim.Unreachable; sim.Uncertainty; "
+        "print(sim.aim(3.3) == sorted(sim.aim(3.3)), sim.uncertainty(0).method)"
+    )
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60)
     assert out.stdout.split() == ["True", "minmax"], out.stderr

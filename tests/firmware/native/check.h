@@ -17,29 +17,29 @@ struct TestRegistrar {
 extern bool test_failed;
 void test_fail(const char *file, int line, const char *what);
 
-#define TEST(name)                                              \
-  static void name();                                           \
-  static TestCase test_case_##name = {#name, name, 0};          \
+#define TEST(name)                                               \
+  static void name();                                            \
+  static TestCase test_case_##name = {#name, name, 0};           \
   static TestRegistrar test_registrar_##name(&test_case_##name); \
   static void name()
 
-#define CHECK(cond)                                   \
-  do {                                                \
-    if (!(cond)) {                                    \
-      test_fail(__FILE__, __LINE__, #cond);           \
-      return;                                         \
-    }                                                 \
+#define CHECK(cond)                         \
+  do {                                      \
+    if (!(cond)) {                          \
+      test_fail(__FILE__, __LINE__, #cond); \
+      return;                               \
+    }                                       \
   } while (0)
 
 // Compares two integers and prints both when they differ.
-#define CHECK_EQ(a, b)                                                                   \
-  do {                                                                                   \
-    long long check_a_ = (long long)(a), check_b_ = (long long)(b);                      \
-    if (check_a_ != check_b_) {                                                          \
-      fprintf(stderr, "  %s = %lld, %s = %lld\n", #a, check_a_, #b, check_b_);           \
-      test_fail(__FILE__, __LINE__, #a " == " #b);                                       \
-      return;                                                                            \
-    }                                                                                    \
+#define CHECK_EQ(a, b)                                                         \
+  do {                                                                         \
+    long long check_a_ = (long long)(a), check_b_ = (long long)(b);            \
+    if (check_a_ != check_b_) {                                                \
+      fprintf(stderr, "  %s = %lld, %s = %lld\n", #a, check_a_, #b, check_b_); \
+      test_fail(__FILE__, __LINE__, #a " == " #b);                             \
+      return;                                                                  \
+    }                                                                          \
   } while (0)
 
 #endif

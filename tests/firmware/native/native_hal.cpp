@@ -32,13 +32,21 @@ void hal_valve_config(uint8_t pin) {
   board.valve_open = 0;
 }
 
-void hal_valve_write(uint8_t open) { board.valve_open = board.valve_pin ? open : 0; }
+void hal_valve_write(uint8_t open) {
+  board.valve_open = board.valve_pin ? open : 0;
+}
 
-uint16_t hal_tx_room(void) { return board.tx_room; }
+uint16_t hal_tx_room(void) {
+  return board.tx_room;
+}
 
-void hal_tx_write(const char *data, uint8_t n) { board.tx.append(data, n); }
+void hal_tx_write(const char *data, uint8_t n) {
+  board.tx.append(data, n);
+}
 
-uint8_t hal_eeprom_read(uint16_t addr) { return board.eeprom[addr]; }
+uint8_t hal_eeprom_read(uint16_t addr) {
+  return board.eeprom[addr];
+}
 
 uint8_t hal_eeprom_busy(void) {
   if (board.eeprom_busy_left > 0) {
@@ -54,5 +62,9 @@ void hal_eeprom_write(uint16_t addr, uint8_t value) {
   board.eeprom_busy_left = board.eeprom_busy_polls;
 }
 
-uint32_t hal_rx_dropped(void) { return board.rx_dropped; }
-uint32_t hal_loop_overruns(void) { return board.loop_overruns; }
+uint32_t hal_rx_dropped(void) {
+  return board.rx_dropped;
+}
+uint32_t hal_loop_overruns(void) {
+  return board.loop_overruns;
+}

@@ -8,14 +8,14 @@
 #include <vector>
 
 struct NativeBoard {
-  int32_t duty_ppm[2];                 // last hal_motor_write per motor
-  std::vector<int32_t> duty_log[2];    // every write, in order
+  int32_t duty_ppm[2];               // last hal_motor_write per motor
+  std::vector<int32_t> duty_log[2];  // every write, in order
   uint8_t valve_pin;
   uint8_t valve_open;
-  std::string tx;                      // bytes the core sent
-  uint16_t tx_room;                    // what hal_tx_room reports
+  std::string tx;    // bytes the core sent
+  uint16_t tx_room;  // what hal_tx_room reports
   uint8_t eeprom[1024];
-  int eeprom_busy_polls;               // a write keeps the EEPROM busy for this many polls
+  int eeprom_busy_polls;  // a write keeps the EEPROM busy for this many polls
   int eeprom_busy_left;
   uint32_t eeprom_writes;
   uint32_t rx_dropped, loop_overruns;

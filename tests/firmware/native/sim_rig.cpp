@@ -83,7 +83,9 @@ void SimRig::step_us(uint32_t us) {
   }
 }
 
-void SimRig::run_ms(uint32_t ms) { step_us(ms * 1000); }
+void SimRig::run_ms(uint32_t ms) {
+  step_us(ms * 1000);
+}
 
 void SimRig::feed(const std::string &bytes) {
   for (unsigned char c : bytes) core_rx_byte(c, (uint32_t)(now_us / 1000), (uint32_t)now_us);
@@ -118,7 +120,8 @@ Frame parse_frame(const std::string &line) {
     f.request = parts.size() > 2 ? parts[2] : "";
     first = 3;
   }
-  for (size_t i = first; i < parts.size(); i++) f.fields.push_back((int32_t)strtol(parts[i].c_str(), NULL, 10));
+  for (size_t i = first; i < parts.size(); i++)
+    f.fields.push_back((int32_t)strtol(parts[i].c_str(), NULL, 10));
   return f;
 }
 
@@ -161,7 +164,9 @@ Frame SimRig::last_event(const char *name) {
   return all.empty() ? Frame() : all.back();
 }
 
-std::vector<int32_t> SimRig::status() { return request("STATUS").fields; }
+std::vector<int32_t> SimRig::status() {
+  return request("STATUS").fields;
+}
 
 bool SimRig::run_until_state(int state, uint32_t max_ms) {
   take();

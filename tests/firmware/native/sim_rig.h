@@ -32,11 +32,11 @@ struct Frame {
 
 class SimRig {
  public:
-  SimRig();                               // blank EEPROM, power-on boot
-  void boot(uint8_t reset_cause);         // reset the chip (EEPROM kept)
+  SimRig();                        // blank EEPROM, power-on boot
+  void boot(uint8_t reset_cause);  // reset the chip (EEPROM kept)
   void run_ms(uint32_t ms);
-  void step_us(uint32_t us);              // in whole 100 µs plant steps
-  void feed(const std::string &bytes);    // into core_rx_byte, at the current time
+  void step_us(uint32_t us);            // in whole 100 µs plant steps
+  void feed(const std::string &bytes);  // into core_rx_byte, at the current time
   std::string encode(const char *name, const std::vector<int32_t> &args, int seq = -1);
   // Sends a request and runs until its reply arrives (at most 2 s); the reply, or name "" if none.
   Frame request(const char *name, const std::vector<int32_t> &args = {});
@@ -45,13 +45,13 @@ class SimRig {
   std::vector<Frame> events(const char *name);  // from the log, oldest first
   Frame last_event(const char *name);
   void clear_log() { log_.clear(); }
-  std::vector<int32_t> status();          // STATUS reply fields
+  std::vector<int32_t> status();  // STATUS reply fields
   // Runs until a STATE event (sent from now on) enters state: true, or false when time is up.
   bool run_until_state(int state, uint32_t max_ms);
 
   Plant plant[2];
   int ppr = 20;
-  bool keepalive = true;                  // PING every 300 ms inside run_ms, like the host client
+  bool keepalive = true;  // PING every 300 ms inside run_ms, like the host client
   uint64_t now_us = 0;
   uint8_t next_seq = 0;
 

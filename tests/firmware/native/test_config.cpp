@@ -89,7 +89,7 @@ TEST(config_save_writes_only_changed_bytes) {
   CHECK_EQ(board.eeprom_writes, ConfigStore::IMAGE_BYTES);  // blank: every byte differs
   board.eeprom_writes = 0;
   CHECK_EQ(save(cfg, &passes), ConfigStore::SAVE_DONE);
-  CHECK_EQ(board.eeprom_writes, 0);  // the same image again: no wear at all
+  CHECK_EQ(board.eeprom_writes, 0);                    // the same image again: no wear at all
   CHECK_EQ(cfg.set_by_id(PROTO_CFG_ARM_MS, 7000), 0);  // 5000 -> 7000: 0x1388 -> 0x1B58
   CHECK_EQ(save(cfg, &passes), ConfigStore::SAVE_DONE);
   CHECK(board.eeprom_writes >= 2 && board.eeprom_writes <= 4);  // both bytes of the value, and the CRC's

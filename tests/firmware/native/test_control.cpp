@@ -28,7 +28,7 @@ static double worst_error(double hz, int ppr, double seconds) {
   est.reset((uint8_t)ppr);
   EncoderSnapshot snap = {0, 0};
   double period_us = 1e6 / (hz * ppr), next_edge = 137.0;  // an arbitrary phase
-  double worst = 0, settled_us = 100000 + 3 * period_us;  // two edges make the first estimate
+  double worst = 0, settled_us = 100000 + 3 * period_us;   // two edges make the first estimate
   for (uint32_t now = TICK_US; now < seconds * 1e6; now += TICK_US) {
     while (next_edge <= now) {
       snap.edges++;
@@ -69,7 +69,7 @@ TEST(estimator_decays_and_reads_zero_when_pulses_stop) {
   uint32_t stopped = snap.last_edge_us, previous = est.speed_mhz();
   for (now = stopped + TICK_US; now < stopped + RIG_ENC_TIMEOUT_US; now += TICK_US) {
     uint32_t v = est(snap, now);
-    CHECK(v <= previous);                               // never rises without an edge
+    CHECK(v <= previous);                                 // never rises without an edge
     CHECK(v <= 1000000000UL / 20 / (now - stopped) + 1);  // at most one edge's worth since the last
     previous = v;
   }
@@ -123,12 +123,14 @@ TEST(pi_stays_in_32_bits_at_the_largest_gains_and_errors) {
   // Under the native build's UBSan a signed overflow aborts the test.
   PiController pi = make_pi(PROTO_CFG_KP_MAX, PROTO_CFG_KI_MAX, PROTO_CFG_SP_WEIGHT_PM_MAX);
   for (int i = 0; i < 3 * RIG_TICK_HZ; i++) {
-    int32_t up = pi(PROTO_CFG_MAX_MHZ_MAX, -RIG_SPEED_MAX_MHZ, RIG_DUTY_FULL, -RIG_DUTY_FULL, RIG_DUTY_FULL, 0);
+    int32_t up =
+        pi(PROTO_CFG_MAX_MHZ_MAX, -RIG_SPEED_MAX_MHZ, RIG_DUTY_FULL, -RIG_DUTY_FULL, RIG_DUTY_FULL, 0);
     CHECK_EQ(up, RIG_DUTY_FULL);
   }
   pi.reset();
   for (int i = 0; i < 3 * RIG_TICK_HZ; i++) {
-    int32_t down = pi(-PROTO_CFG_MAX_MHZ_MAX, RIG_SPEED_MAX_MHZ, -RIG_DUTY_FULL, -RIG_DUTY_FULL, RIG_DUTY_FULL, 0);
+    int32_t down =
+        pi(-PROTO_CFG_MAX_MHZ_MAX, RIG_SPEED_MAX_MHZ, -RIG_DUTY_FULL, -RIG_DUTY_FULL, RIG_DUTY_FULL, 0);
     CHECK_EQ(down, -RIG_DUTY_FULL);
   }
   CHECK(pi.integral_ppm() >= -RIG_DUTY_FULL);

@@ -92,7 +92,8 @@ TEST(ack_goes_out_before_the_events_the_request_caused) {
   std::vector<Frame> f = rig.take();
   CHECK_EQ(f.size(), 2);
   CHECK(f[0].name == "ACK" && f[0].request == "SPIN");
-  CHECK(f[1].name == "STATE" && f[1].fields[0] == PROTO_STATE_SPINUP && f[1].fields[2] == PROTO_REASON_COMMAND);
+  CHECK(f[1].name == "STATE" && f[1].fields[0] == PROTO_STATE_SPINUP &&
+        f[1].fields[2] == PROTO_REASON_COMMAND);
 }
 
 TEST(retransmitted_request_gets_the_same_reply_without_running_again) {
@@ -230,7 +231,7 @@ TEST(remembered_reply_is_forgotten_once_the_host_was_silent_for_a_lease) {
   CHECK(clear_ran(rig, clear));
   rig.run_ms(PROTO_CFG_LEASE_MS_DEFAULT);  // exactly a lease of silence: the lease still holds
   rig.feed(estop);
-  CHECK(!clear_ran(rig, clear));  // the same frame again: a retransmit, answered from memory
+  CHECK(!clear_ran(rig, clear));               // the same frame again: a retransmit, answered from memory
   rig.run_ms(PROTO_CFG_LEASE_MS_DEFAULT + 1);  // more than a lease of silence: that host is gone
   CHECK(clear_ran(rig, clear));
 }

@@ -12,7 +12,9 @@ static bool is_nak(const Frame &f, const char *request, int code) {
   return f.name == "NAK" && f.request == request && f.fields.size() == 1 && f.fields[0] == code;
 }
 
-static bool set(SimRig &rig, int key, int32_t value) { return rig.request("CFG_SET", {key, value}).name == "ACK"; }
+static bool set(SimRig &rig, int key, int32_t value) {
+  return rig.request("CFG_SET", {key, value}).name == "ACK";
+}
 
 static bool ready_at(SimRig &rig, int32_t mhz) {
   return rig.request("SPIN", {mhz}).name == "ACK" && rig.run_until_state(PROTO_STATE_READY, 3000);
@@ -70,7 +72,7 @@ TEST(open_loop_is_ready_after_settle_ms_and_flagged) {
   std::vector<int32_t> s = rig.status();
   CHECK(s[PROTO_REC_STATUS_FLAGS] & PROTO_FLAG_OPEN_LOOP);
   CHECK(labs(s[PROTO_REC_STATUS_MEAS_A_MHZ] - 10000) <= 20);  // the model's estimate
-  CHECK(fabs(rig.plant[0].speed_hz - 10.0) < 0.1);  // the feed-forward matches motor A
+  CHECK(fabs(rig.plant[0].speed_hz - 10.0) < 0.1);            // the feed-forward matches motor A
   CHECK_EQ(rig.request("HELLO").fields[PROTO_REC_HELLO_CAPS], 0);
 }
 
@@ -82,8 +84,8 @@ TEST(open_loop_map_beyond_full_duty_drives_full_duty_and_says_so) {
   CHECK(ready_at(rig, 16000));
   CHECK_EQ(board.duty_ppm[0], RIG_DUTY_FULL);
   std::vector<int32_t> s = rig.status();
-  CHECK_EQ(s[PROTO_REC_STATUS_DUTY_A_PM], 1000);         // within the wire's -1000..1000
-  CHECK_EQ(s[PROTO_REC_STATUS_MEAS_A_MHZ], 4700);        // the map's estimate at full duty, not the target
+  CHECK_EQ(s[PROTO_REC_STATUS_DUTY_A_PM], 1000);   // within the wire's -1000..1000
+  CHECK_EQ(s[PROTO_REC_STATUS_MEAS_A_MHZ], 4700);  // the map's estimate at full duty, not the target
   CHECK(labs(s[PROTO_REC_STATUS_MEAS_B_MHZ] - 16000) <= 20);
 }
 
@@ -258,7 +260,7 @@ TEST(an_encoder_bounce_at_speed_neither_overflows_nor_latches) {
   rig.run_ms(500);
   uint16_t edges = rig.plant[0].encoder.edges;
   while (rig.plant[0].encoder.edges == edges) rig.step_us(100);
-  rig.step_us(4100);  // a tick has read that edge; the next one is 8 ms away
+  rig.step_us(4100);             // a tick has read that edge; the next one is 8 ms away
   rig.plant[0].encoder.edges++;  // a bounce 4 µs after it: 12.5 kHz taken at face value
   rig.plant[0].encoder.last_edge_us += 4;
   rig.clear_log();
@@ -282,7 +284,8 @@ TEST(lost_encoder_latches_until_clear) {
   rig.run_ms(1000);
   CHECK_EQ(rig.status()[PROTO_REC_STATUS_STATE], PROTO_STATE_FAULT);
   Frame clear = rig.request("CLEAR");
-  CHECK(clear.name == "ACK" && clear.fields[0] == PROTO_STATE_FAULT && clear.fields[1] == PROTO_FAULT_ENCODER_A);
+  CHECK(clear.name == "ACK" && clear.fields[0] == PROTO_STATE_FAULT &&
+        clear.fields[1] == PROTO_FAULT_ENCODER_A);
   CHECK_EQ(rig.last_event("STATE").fields[2], PROTO_REASON_CLEARED);
   rig.plant[0].encoder_unplugged = false;
   CHECK(ready_at(rig, 10000));

@@ -1,0 +1,218 @@
+"""The `rig` command line: one click group whose subcommands load lazily (fast start-up)."""
+
+import importlib
+import logging
+import os
+import sys
+from dataclasses import dataclass
+
+import click
+
+import spinrig.host.base.errors as errors
+import spinrig.host.cli.exitcodes as exitcodes
+from spinrig.host.cli.params import BAUD, PORT
+
+# name -> "module:attribute"; modules are imported only when their command runs or --help lists it.
+COMMANDS = {
+    "ports": "spinrig.host.cli.device:ports",
+    "status": "spinrig.host.cli.device:status",
+    "stop": "spinrig.host.cli.device:stop",
+    "clear": "spinrig.host.cli.device:clear",
+    "monitor": "spinrig.host.cli.monitor:monitor",
+    "spin": "spinrig.host.cli.spin:spin",
+    "config": "spinrig.host.cli.config:config",
+    "tune": "spinrig.host.cli.tune:tune",
+    "flash": "spinrig.host.cli.flash:flash",
+    "emulator": "spinrig.host.cli.flash:emulator",
+    "predict": "spinrig.host.cli.simulation:predict",
+    "table": "spinrig.host.cli.simulation:table",
+    "aim": "spinrig.host.cli.simulation:aim",
+    "session": "spinrig.host.cli.session:session",
+    "report": "spinrig.host.cli.session:report",
+    "calibrate": "spinrig.host.cli.session:calibrate",
+    "measure": "spinrig.host.cli.session:measure",
+}
+
+
+class LazyGroup(click.Group):
+    """A group that imports a subcommand's module only when that subcommand is needed."""
+
+    def __init__(self, *args, lazy_commands=None, **kwargs):
+        super().__init__(*args, **kwargs)
+        self.lazy_commands = dict(lazy_commands or {})
+
+    def list_commands(self, ctx):
+        return sorted(set(super().list_commands(ctx)) | set(self.lazy_commands))
+
+    def get_command(self, ctx, name):
+        if name in self.lazy_commands:
+            module, attr = self.lazy_commands[name].split(":")
+            return getattr(importlib.import_module(module), attr)
+        return super().get_command(ctx, name)
+
+    def format_commands(self, ctx, formatter):
+        """List every command; one whose module fails to import is listed with the reason."""
+        rows = []
+        for name in self.list_commands(ctx):
+            try:
+                command = self.get_command(ctx, name)
+            except ImportError as exc:
+                rows.append((name, f"(unavailable: {exc})"))
+                continue
+            if command is not None and not command.hidden:
+                rows.append((name, command.get_short_help_str(formatter.width - 6 - len(name))))
+        if rows:
+            with formatter.section("Commands"):
+                formatter.write_dl(rows)
+
+
+class RigGroup(LazyGroup):
+    """The `rig` group: every error leaves as one line on stderr and a documented exit code."""
+
+    def main(self, args=None, prog_name=None, standalone_mode=True, **extra):
+        argv = list(sys.argv[1:] if args is None else args)
+        verbose = (
+            any(a in ("-v", "--verbose") or (a.startswith("-v") and set(a[1:]) == {"v"}) for a in argv)
+            or _verbose_env()
+        )
+        _route_library_logs(verbose)
+        try:
+            result = super().main(argv, prog_name or "rig", standalone_mode=False, **extra)
+            code = result if isinstance(result, int) else errors.OK
+        except click.exceptions.Exit as exc:
+            code = exc.exit_code
+        except (Exception, KeyboardInterrupt, errors.Terminated) as exc:
+            cause = exc.__cause__ if isinstance(exc, click.Abort) and exc.__cause__ else exc
+            code = exitcodes.report(cause, verbose=verbose)
+        if standalone_mode:
+            sys.exit(code)
+        return code
+
+    def __call__(self, argv=None):
+        """`main(argv)`: run like the `rig` command and return its exit code (never exits)."""
+        return self.main(argv, prog_name="rig", standalone_mode=False)
+
+
+def _verbose_env():
+    return os.environ.get("RIG_VERBOSE", "") not in ("", "0")
+
+
+def _route_library_logs(verbose):
+    """Library log records (link warnings, retransmits) on stderr with -v only; errors speak for themselves."""
+    logger = logging.getLogger("spinrig")
+    for handler in list(logger.handlers):
+        if getattr(handler, "rig_cli", False):
+            logger.removeHandler(handler)
+    handler = logging.StreamHandler(sys.stderr) if verbose else logging.NullHandler()
+    handler.rig_cli = True
+    if verbose:
+        handler.setFormatter(logging.Formatter("rig: %(name)s: %(message)s"))
+        logger.setLevel(logging.INFO)
+    logger.addHandler(handler)
+
+
+@dataclass
+class RigOptions:
+    """The group's global options, handed to every subcommand through click's context."""
+
+    port: str | None
+    baud: int
+    json: bool
+    verbose: int
+
+    def connect(self, **kwargs):
+        """A connected RigConnection on the chosen port (autodetected when none was given)."""
+        from spinrig.host.device.connection import RigConnection
+
+        return RigConnection(self.port, baud=self.baud, verbose=self.verbose, **kwargs)
+
+
+pass_options = click.make_pass_decorator(RigOptions)
+
+
+def _json_after_command(ctx, param, value):
+    if value:
+        ctx.find_object(RigOptions).json = True
+
+
+# `rig spin 10 --until-ready --json` reads as naturally as `rig --json spin 10 --until-ready`
+json_option = click.option(
+    "--json",
+    "json_",
+    is_flag=True,
+    expose_value=False,
+    callback=_json_after_command,
+    help="Same as `rig --json`: one JSON value on stdout, no progress.",
+)
+
+HELP = f"""spinrig: drive the spin-controlled ball launch rig.
+
+\b
+Examples:
+  rig ports                            serial ports, likely rigs marked
+  rig --port emu:// spin -10           emulated rig: predict, spin up, fire
+  rig spin 12 --until-ready --json     scripted: wait for READY, print one object
+  rig status                           state, speeds, faults, counters
+  rig predict -10                      where will the ball land (no rig needed)
+
+The port is --port, else $RIG_PORT, else the single Uno found by USB id.
+{errors.EXIT_CODES_HELP}
+"""
+
+
+@click.group(
+    cls=RigGroup,
+    lazy_commands=COMMANDS,
+    invoke_without_command=True,
+    help=HELP,
+    context_settings={"help_option_names": ["-h", "--help"], "max_content_width": 100},
+)
+@click.option(
+    "--port",
+    envvar="RIG_PORT",
+    type=PORT,
+    show_envvar=True,
+    help="Device path or pyserial URL (socket://, rfc2217://, loop://, emu://[?opts]).",
+)
+@click.option(
+    "--baud", envvar="RIG_BAUD", type=BAUD, default=115200, show_default=True, show_envvar=True, help="Serial bit rate."
+)
+@click.option(
+    "--json",
+    "as_json",
+    is_flag=True,
+    envvar="RIG_JSON",
+    show_envvar=True,
+    help="Machine-readable output: one JSON value on stdout, no progress.",
+)
+@click.option(
+    "-v",
+    "--verbose",
+    count=True,
+    envvar="RIG_VERBOSE",
+    help="Show protocol frames on stderr (and tracebacks on errors).",
+)
+@click.option("--version", is_flag=True, help="Host version; with a port, the firmware's and its protocol too.")
+@click.pass_context
+def cli(ctx, port, baud, as_json, verbose, version):
+    ctx.obj = RigOptions(port=port, baud=baud, json=as_json, verbose=verbose)
+    if version:
+        from spinrig.host.cli.versions import show_versions
+
+        show_versions(ctx.obj, port_given=port is not None)
+        ctx.exit(errors.OK)
+    if ctx.invoked_subcommand is None:
+        click.echo(ctx.get_help())
+        ctx.exit(errors.OK)
+
+
+# `main(argv) -> exit code` for Python callers and the console script; still a click group for CliRunner.
+main = cli
+
+
+if __name__ == "__main__":
+    # `python -m spinrig.host.cli.main`: run the importable module's group, not this __main__ copy,
+    # so the subcommands' pass_options finds the same RigOptions class
+    from spinrig.host.cli.main import main as imported_main
+
+    sys.exit(imported_main())

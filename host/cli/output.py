@@ -1,0 +1,88 @@
+"""How `rig` commands print: one JSON value with --json, aligned text otherwise, progress on stderr."""
+
+import json
+import os
+import shutil
+import sys
+import time
+
+import click
+
+from spinrig.host.base.text import plural, table  # noqa: F401  (re-exported for the commands)
+
+
+def emit_json(value):
+    """The command's single machine-readable result on stdout."""
+    click.echo(json.dumps(value, separators=(", ", ": "), default=_plain))
+
+
+def _plain(value):
+    if hasattr(value, "_asdict"):
+        return value._asdict()
+    if hasattr(value, "__dataclass_fields__"):
+        return {name: getattr(value, name) for name in value.__dataclass_fields__}
+    if hasattr(value, "tolist"):
+        return value.tolist()
+    raise TypeError(f"cannot write {type(value).__name__} as JSON")
+
+
+class Progress:
+    """One self-updating status line on a terminal's stderr; plain lines, less often, elsewhere.
+
+    Quiet when `enabled` is false (--json), so scripts see only their JSON on stdout. On a
+    terminal the live line is cut to the terminal's width: a line that wrapped could no longer
+    be redrawn in place by a carriage return, and every update would scroll the screen.
+    """
+
+    def __init__(self, enabled=True, stream=None, interval_s=0.5):
+        self.stream = stream or sys.stderr
+        self.enabled = enabled
+        self.is_tty = enabled and self.stream.isatty()
+        self.interval_s = 0.0 if self.is_tty else interval_s
+        self._last = 0.0
+        self._width = 0
+
+    def update(self, text, force=False):
+        if not self.enabled:
+            return
+        now = time.monotonic()
+        if not force and now - self._last < self.interval_s:
+            return
+        self._last = now
+        if self.is_tty:
+            columns = self._columns()
+            if columns:
+                text = text[: columns - 1]
+            pad = max(0, self._width - len(text))
+            self.stream.write("\r" + text + " " * pad)
+            self._width = len(text)
+        else:
+            self.stream.write(text + "\n")
+        self.stream.flush()
+
+    def _columns(self):
+        """The terminal's width, or None when it does not say (a pty nobody sized reports 0)."""
+        try:
+            columns = os.get_terminal_size(self.stream.fileno()).columns
+        except (AttributeError, OSError, ValueError):
+            columns = shutil.get_terminal_size((0, 0)).columns
+        return columns if columns > 1 else None
+
+    def done(self, text=None):
+        """End the live line (optionally replacing it with `text`)."""
+        if not self.enabled:
+            return
+        if self.is_tty and self._width:
+            self.stream.write("\r" + " " * self._width + "\r")
+            self._width = 0
+        if text:
+            self.stream.write(text + "\n")
+        self.stream.flush()
+
+    def note(self, text):
+        """A line that stays, printed above the live line."""
+        if not self.enabled:
+            return
+        self.done()
+        self.stream.write(text + "\n")
+        self.stream.flush()

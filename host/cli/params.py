@@ -1,0 +1,114 @@
+"""click parameter types of the `rig` CLI: ports, baud rates, durations (each rejects bad input in one line)."""
+
+import importlib
+import re
+
+import click
+
+STANDARD_BAUDS = (9600, 19200, 38400, 57600, 115200, 230400, 250000, 500000, 1000000)
+
+
+def _known_url_schemes():
+    import serial
+
+    from spinrig.host.device.connection import register_url_handlers
+
+    register_url_handlers()
+    return serial.protocol_handler_packages
+
+
+def _scheme_known(scheme):
+    for package in _known_url_schemes():
+        try:
+            importlib.import_module(f"{package}.protocol_{scheme}")
+        except ImportError:
+            continue
+        return True
+    return False
+
+
+class PortType(click.ParamType):
+    """A device path (/dev/ttyACM0, COM3) or a pyserial URL (socket://, rfc2217://, loop://, emu://)."""
+
+    name = "PORT"
+
+    def convert(self, value, param, ctx):
+        value = str(value).strip()
+        if not value:
+            self.fail("empty port: give a device such as /dev/ttyACM0 or a URL such as emu://", param, ctx)
+        match = re.match(r"^([A-Za-z][A-Za-z0-9+.-]*)://", value)
+        if match and not _scheme_known(match.group(1).lower()):
+            self.fail(
+                f"{value!r}: unknown URL scheme {match.group(1)!r}; use a device path, "
+                "socket://HOST:PORT, rfc2217://HOST:PORT, loop:// or emu://",
+                param,
+                ctx,
+            )
+        return value
+
+
+class BaudType(click.ParamType):
+    """A positive integer bit rate; the rig's firmware speaks 115200."""
+
+    name = "BAUD"
+
+    def convert(self, value, param, ctx):
+        if isinstance(value, int):
+            baud = value
+        else:
+            try:
+                baud = int(str(value).strip())
+            except ValueError:
+                self.fail(f"{value!r} is not a bit rate: try 115200", param, ctx)
+        if baud <= 0:
+            self.fail(f"{baud} is not a bit rate: try 115200", param, ctx)
+        if baud not in STANDARD_BAUDS:
+            self.fail(
+                f"{baud} is not a standard rate ({', '.join(map(str, STANDARD_BAUDS))}): "
+                "the rig's firmware speaks 115200",
+                param,
+                ctx,
+            )
+        return baud
+
+
+class Seconds(click.ParamType):
+    """A duration in seconds within [minimum, maximum]; accepts a unit suffix `s` or `ms`."""
+
+    name = "SECONDS"
+
+    def __init__(self, minimum=0.0, maximum=3600.0):
+        self.minimum, self.maximum = minimum, maximum
+
+    def convert(self, value, param, ctx):
+        if isinstance(value, (int, float)):
+            seconds = float(value)
+        else:
+            match = re.fullmatch(r"\s*([-+]?\d+(?:\.\d*)?|[-+]?\.\d+)\s*(ms|s)?\s*", str(value))
+            if not match:
+                self.fail(f"{value!r} is not a duration: give seconds, e.g. 5 or 2.5s or 800ms", param, ctx)
+            seconds = float(match.group(1)) / (1000.0 if match.group(2) == "ms" else 1.0)
+        if not self.minimum <= seconds <= self.maximum:
+            self.fail(f"{value} is out of range: give {self.minimum:g} to {self.maximum:g} s", param, ctx)
+        return seconds
+
+
+class DutyList(click.ParamType):
+    """Comma-separated duty levels in permille of full drive, each within (0, 1000]."""
+
+    name = "PERMILLE,..."
+
+    def convert(self, value, param, ctx):
+        if isinstance(value, (list, tuple)):
+            return list(value)
+        try:
+            levels = [int(part) for part in str(value).split(",") if part.strip()]
+        except ValueError:
+            self.fail(f"{value!r}: give integers in permille, e.g. 200,350,500,650", param, ctx)
+        if len(levels) < 2 or any(not 0 < level <= 1000 for level in levels):
+            self.fail(f"{value!r}: give at least two levels between 1 and 1000 permille", param, ctx)
+        return sorted(set(levels))
+
+
+PORT = PortType()
+BAUD = BaudType()

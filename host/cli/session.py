@@ -1,0 +1,687 @@
+"""`rig session`, `rig report`, `rig calibrate`, `rig measure`: plan, shoot, log, report, calibrate."""
+
+import contextlib
+from pathlib import Path
+
+import click
+
+import spinrig.host.base.errors as errors
+import spinrig.host.experiment.campaign as campaign
+import spinrig.host.experiment.measure as measurement
+from spinrig.host.cli.main import pass_options
+from spinrig.host.cli.output import emit_json, plural, table
+from spinrig.host.cli.params import Seconds
+from spinrig.host.cli.sim_options import ASSIGNMENT, PROFILE, SimOptions, model_options
+from spinrig.host.experiment.shotlog import ShotLog
+from spinrig.sim.aero import AERO
+from spinrig.sim.fitting import RIG_FIT
+from spinrig.sim.profiles import MODELS
+
+db_option = click.option(
+    "--db",
+    type=click.Path(dir_okay=False, path_type=Path),
+    envvar="RIG_DB",
+    show_envvar=True,
+    help="Shot log file (default: $XDG_DATA_HOME/spinrig/shots.sqlite3).",
+)
+json_option = click.option("--json", "as_json", is_flag=True, help="One JSON value on stdout (as `rig --json`).")
+
+
+class SessionName(click.ParamType):
+    """A session name usable as a file name: letters, digits, '.', '_', '-'."""
+
+    name = "NAME"
+
+    def convert(self, value, param, ctx):
+        import re
+
+        if not re.fullmatch(r"[A-Za-z0-9][A-Za-z0-9._-]{0,63}", str(value)):
+            self.fail(
+                f"{value!r} is not a session name: use letters, digits, '.', '_' or '-' "
+                "(up to 64, starting with a letter or digit)",
+                param,
+                ctx,
+            )
+        return str(value)
+
+
+class SpinList(click.ParamType):
+    """Comma-separated spin settings in Hz, each checked like `rig spin HZ` (-16..16)."""
+
+    name = "HZ,HZ,..."
+
+    def convert(self, value, param, ctx):
+        if isinstance(value, (list, tuple)):
+            return list(value)
+        from spinrig.host.cli.sim_options import SpinHz
+
+        parts = [p.strip() for p in str(value).split(",")]
+        if not all(parts):
+            self.fail(f"{value!r}: give spins separated by commas, e.g. -12,-7,0,7,12", param, ctx)
+        spins = [float(SpinHz().convert(p, param, ctx)) for p in parts]
+        if len(set(spins)) != len(spins):
+            self.fail(f"{value!r} lists a spin twice: list each setting once and use --trials for repeats", param, ctx)
+        return spins
+
+
+class ModelProfile(click.ParamType):
+    """MODEL or MODEL/PROFILE, e.g. roll or slide/physics (the profile defaults to the report's)."""
+
+    name = "MODEL[/PROFILE]"
+
+    def convert(self, value, param, ctx):
+        if isinstance(value, tuple):
+            return value
+        model, _, profile = str(value).partition("/")
+        if model not in MODELS:
+            self.fail(f"{value!r}: model must be one of {', '.join(MODELS)}", param, ctx)
+        return model, (PROFILE.convert(profile, param, ctx) if profile else None)
+
+
+class ParameterList(click.ParamType):
+    """Comma-separated simulation parameter names, e.g. mu,launch_vy_per_hz."""
+
+    name = "NAME,NAME,..."
+
+    def convert(self, value, param, ctx):
+        if isinstance(value, (list, tuple)):
+            return tuple(value)
+        from spinrig.sim.params import NAMES
+
+        names = tuple(n.strip() for n in str(value).split(",") if n.strip())
+        unknown = [n for n in names if n not in NAMES]
+        if unknown or not names:
+            self.fail(f"unknown parameter {', '.join(unknown) or repr(value)}; valid: {', '.join(NAMES)}", param, ctx)
+        if len(set(names)) != len(names):
+            self.fail(f"{value!r} names a parameter twice", param, ctx)
+        return names
+
+
+SESSION = SessionName()
+
+
+@contextlib.contextmanager
+def simulation_errors():
+    """The simulation's refusals (a fit the data cannot determine, a ball that never lands, a
+    profile that cannot be saved, no matplotlib) as one line with exit code 2."""
+    from spinrig.sim import FitError, ProfileError
+    from spinrig.sim.plots import PlottingUnavailable
+
+    where = click.get_current_context().command_path
+    try:
+        yield
+    except (FitError, ProfileError, PlottingUnavailable) as exc:
+        raise errors.BadInput(f"{where}: {exc}") from None
+    except ValueError as exc:
+        raise errors.BadInput(f"{where}: simulation: {exc}") from None
+
+
+def _json(options, as_json):
+    return as_json or (options is not None and options.json)
+
+
+# ------------------------------------------------------------------------------ session group
+
+
+@click.group()
+def session():
+    """Measurement campaigns: plan the shots, run them on the rig, keep every shot.
+
+    \b
+    Examples:
+      rig session new spin-sweep --spins -12,-9.5,-7,-4,0,4,7,9.5,12 --trials 3
+      rig --port emu:// session run spin-sweep
+      rig session show spin-sweep
+      rig session import --essay essay      the essay's own measurements, no rig needed
+      rig report essay --plot graph4.png
+    """
+
+
+@session.command("new")
+@click.argument("name", type=SESSION)
+@click.option(
+    "--spins", required=True, type=SpinList(), help="Spin settings in Hz, comma-separated (negative = backspin)."
+)
+@click.option("--trials", type=click.IntRange(1, 100), default=3, show_default=True, help="Shots per setting.")
+@click.option(
+    "--order",
+    type=click.Choice(campaign.ORDER_MODES),
+    default="as-given",
+    show_default=True,
+    help="as-given: each setting's trials back to back; random: every round in a shuffled order.",
+)
+@click.option("--seed", type=int, default=None, help="Seed of the random order (default: drawn and stored).")
+@click.option("--note", default="", help="Free text kept with the session (ball, court, pressure ...).")
+@db_option
+@pass_options
+def session_new(options, name, spins, trials, order, seed, note, db):
+    """Plan a campaign: every spin setting, TRIALS shots each, in the chosen order.
+
+    \b
+    Examples:
+      rig session new sweep --spins -12,-9.5,-7,-4,0,4,7,9.5,12 --trials 3
+      rig session new quick --spins -10,10 --trials 2 --order random --seed 7
+    """
+    import secrets
+
+    if order == "random" and seed is None:
+        seed = secrets.randbelow(2**31)
+    slots = campaign.plan_slots(spins, trials, order, seed)
+    with ShotLog(db) as log:
+        made = log.create_session(name, slots, spins=spins, trials=trials, order_mode=order, seed=seed, note=note)
+    if options.json:
+        emit_json(
+            {"name": made.name, "shots": len(slots), "spins": spins, "trials": trials, "order": order, "seed": seed}
+        )
+        return
+    seeded = f", seed {seed}" if seed is not None else ""
+    click.echo(
+        f"session {name}: {plural(len(spins), 'setting')} x {plural(trials, 'trial')} = "
+        f"{plural(len(slots), 'shot')}, order {order}{seeded}"
+    )
+    click.echo(f"run it with: rig session run {name}")
+
+
+@session.command("run")
+@click.argument("name", type=SESSION)
+@model_options
+@click.option("--keep-spinning", is_flag=True, help="Keep the motors running while results are typed.")
+@click.option(
+    "--timeout",
+    type=Seconds(1.0, 600.0),
+    default=30.0,
+    show_default=True,
+    help="Spin-up time allowed per shot before asking to retry or skip.",
+)
+@click.option(
+    "--fps",
+    type=click.FloatRange(min=0, min_open=True),
+    default=measurement.DEFAULT_FPS,
+    show_default=True,
+    help="Frame rate behind frames:N spin entries.",
+)
+@click.option(
+    "--ruler-m",
+    type=click.FloatRange(min=0, min_open=True),
+    default=measurement.DEFAULT_RULER_M,
+    show_default=True,
+    help="Length of the ruler mark behind px:P/ruler:R distance entries.",
+)
+@click.option(
+    "--first-bounce/--no-first-bounce",
+    default=True,
+    show_default=True,
+    help="Also ask for the distance to the first bounce (Enter leaves it out).",
+)
+@click.option("--include-skipped", is_flag=True, help="Offer the slots skipped in earlier runs again.")
+@db_option
+@pass_options
+def session_run(options, name, sim_options, keep_spinning, timeout, fps, ruler_m, first_bounce, include_skipped, db):
+    """Shoot the campaign on the rig, slot by slot, logging every shot; resumes where it stopped.
+
+    For each shot: the prediction, load the ball (Enter), spin up to READY, fire (confirm with y;
+    with no valve fitted, open it when told and press Enter), then type the results. The SHOT
+    event is logged the instant it arrives, each result in its own transaction.
+
+    \b
+    At every prompt: s = skip this shot, r = redo (fire it again), q = quit (motors stop).
+    Entries: distance 3.31 | 331cm | px:P/ruler:R   spin -9.6 | frames:24 | frames:6x4 | 240/24
+    (frames per turn at --fps; 6x4 = 6 frames per quarter turn, the essay's count; Enter
+    takes the motor speeds at firing).
+
+    \b
+    Examples:
+      rig --port emu:// session run sweep
+      rig session run sweep --keep-spinning --profile physics
+      rig session run sweep --include-skipped
+    """
+    from spinrig.host.cli.output import Progress
+    from spinrig.host.device.console import Screen
+    from spinrig.host.device.keys import KeyReader
+    from spinrig.host.experiment.run import CampaignRun, OperatorInput, RunSettings
+
+    settings = RunSettings(
+        sim_options,
+        keep_spinning=keep_spinning,
+        spinup_timeout_s=timeout,
+        fps=fps,
+        ruler_m=ruler_m,
+        ask_first_bounce=first_bounce,
+        include_skipped=include_skipped,
+    )
+    progress = Progress(enabled=not options.json)
+    screen = Screen(progress, results_to_stdout=not options.json)
+    with ShotLog(db, create=False) as log:
+        s = log.session(name)
+        p = campaign.progress(log, s)
+        if not p.open_slots(include_skipped):
+            again = "" if include_skipped or not p.skipped else "; --include-skipped offers the skipped ones again"
+            screen.say(campaign.done_line(name, p) + again)
+            summary = {"session": name, "finished": True, "planned": p.n_planned, "measured": p.n_done}
+        else:
+            screen.say(
+                f"session {name}: {p.n_done} of {p.n_planned} measured, {len(p.open_slots(include_skipped))} "
+                f"to go · model {sim_options.resolved_model()} · profile {sim_options.profile} · log {log.path}"
+            )
+            with campaign.run_lock(log.path, name), KeyReader() as keys, options.connect() as rig:
+                summary = CampaignRun(log, s, rig, OperatorInput(keys), screen, progress, settings).run()
+    if options.json:
+        emit_json(summary)
+
+
+@session.command("list")
+@json_option
+@db_option
+@pass_options
+def session_list(options, as_json, db):
+    """Every session in the shot log with its progress.
+
+    \b
+    Examples:
+      rig session list
+      rig session list --json
+    """
+    from spinrig.host.experiment.shotlog import NoShotLog
+
+    rows = []
+    try:
+        with ShotLog(db, create=False) as log:
+            for s in log.sessions():
+                p = campaign.progress(log, s)
+                rows.append(
+                    {
+                        "name": s.name,
+                        "source": s.source,
+                        "created_at": s.created_at,
+                        "settings": len(s.spins),
+                        "trials": s.trials,
+                        "planned": p.n_planned,
+                        "measured": p.n_done,
+                        "skipped": len(p.skipped),
+                        "pending": len(p.pending),
+                    }
+                )
+    except NoShotLog as exc:
+        if exc.given:  # a --db that names no file: a typo, not an empty log
+            raise
+    if _json(options, as_json):
+        emit_json(rows)
+    elif not rows:
+        click.echo("no sessions yet: `rig session new NAME --spins ...` or `rig session import --essay essay`")
+    else:
+        click.echo(
+            table(
+                [
+                    [
+                        r["name"],
+                        r["source"],
+                        r["created_at"][:16].replace("T", " "),
+                        f"{r['settings']}x{r['trials']}",
+                        f"{r['measured']}/{r['planned']}",
+                        r["skipped"],
+                    ]
+                    for r in rows
+                ],
+                ["session", "source", "created (UTC)", "plan", "measured", "skipped"],
+                align=["<", "<", "<", ">", ">", ">"],
+            )
+        )
+
+
+@session.command("show")
+@click.argument("name", type=SESSION)
+@json_option
+@db_option
+@pass_options
+def session_show(options, name, as_json, db):
+    """A session's plan and every shot recorded for it (redone and skipped ones too).
+
+    \b
+    Examples:
+      rig session show sweep
+      rig session show sweep --json
+    """
+    from spinrig.host.experiment.session_files import session_document
+
+    with ShotLog(db, create=False) as log:
+        s = log.session(name)
+        p = campaign.progress(log, s)
+        if _json(options, as_json):
+            doc = session_document(log, s)
+            doc["progress"] = {
+                "planned": p.n_planned,
+                "measured": p.n_done,
+                "skipped": len(p.skipped),
+                "pending": len(p.pending),
+            }
+            emit_json(doc)
+            return
+        click.echo(campaign.describe_session(s, p, log.shots(s)))
+
+
+@session.command("export")
+@click.argument("name", type=SESSION)
+@click.option(
+    "--csv",
+    "csv_file",
+    type=click.Path(dir_okay=False, allow_dash=True, path_type=Path),
+    help="Write the shots as CSV to FILE ('-' for stdout).",
+)
+@json_option
+@db_option
+@pass_options
+def session_export(options, name, csv_file, as_json, db):
+    """Write a session out: --json (everything, re-importable) or --csv FILE (one row per shot).
+
+    Without either option the CSV goes to stdout.
+
+    \b
+    Examples:
+      rig session export sweep --csv sweep.csv
+      rig session export sweep --json > sweep.json
+    """
+    from spinrig.host.experiment.session_files import session_document, shots_csv
+
+    if csv_file is not None and _json(options, as_json):
+        raise click.UsageError("choose one of --csv FILE and --json")
+    with ShotLog(db, create=False) as log:
+        s = log.session(name)
+        if _json(options, as_json):
+            emit_json(session_document(log, s))
+            return
+        text = shots_csv(log, s)
+    if csv_file is None or str(csv_file) == "-":
+        click.echo(text, nl=False)
+    else:
+        csv_file.write_text(text, encoding="utf-8")
+        click.echo(f"wrote {text.count(chr(10)) - 1} shots of {name} to {csv_file}", err=True)
+
+
+@session.command("import")
+@click.argument("file", required=False, type=click.Path(exists=True, dir_okay=False, path_type=Path))
+@click.option("--essay", "essay_name", type=SESSION, help="Import the essay's measured Tables 2-3 as session NAME.")
+@click.option("--name", type=SESSION, help="Session name (default: the exported name, or the CSV file's stem).")
+@db_option
+@pass_options
+def session_import(options, file, essay_name, name, db):
+    """Add a session from a file written by `session export` (JSON or CSV), or the essay's data.
+
+    \b
+    Examples:
+      rig session import --essay essay
+      rig session import sweep.json --name sweep-copy
+      rig session import shots.csv
+    """
+    import spinrig.host.experiment.session_files as session_io
+
+    if (file is None) == (essay_name is None):
+        raise click.UsageError("give either a FILE to import or --essay NAME")
+    from spinrig.host.experiment.shotlog import SessionExists
+
+    with ShotLog(db) as log:
+        try:
+            made = (
+                session_io.import_essay(log, essay_name) if essay_name else session_io.import_file(log, file, name=name)
+            )
+        except SessionExists as exc:
+            again = "--essay NEW" if essay_name else f"{file} --name NEW"
+            raise SessionExists(exc.name, f"import it under another name (`rig session import {again}`)") from None
+        p = campaign.progress(log, made)
+    if options.json:
+        emit_json({"name": made.name, "planned": p.n_planned, "measured": p.n_done})
+    else:
+        click.echo(
+            f"session {made.name}: {plural(p.n_done, 'measured shot')} of {p.n_planned} planned "
+            f"({plural(len(made.spins), 'setting')} x {plural(made.trials, 'trial')}); "
+            f"try `rig report {made.name}`"
+        )
+
+
+# ------------------------------------------------------------------------------ measure group
+
+
+@click.group("measure")
+def measure():
+    """Turn video measurements into spin (Hz) and distance (m), as the essay measured them.
+
+    The same notation works at the `rig session run` prompts (frames:24, frames:6x4, 240/24, px:P/ruler:R).
+
+    \b
+    Examples:
+      rig measure spin --frames 24                      240 fps, one turn in 24 frames: 10.00 Hz
+      rig measure distance --pixels 1490 --ruler-pixels 45
+    """
+
+
+@measure.command("spin")
+@click.option(
+    "--frames",
+    required=True,
+    type=click.FloatRange(min=0, min_open=True),
+    help="Frames one revolution takes (one quarter turn with --per quarter).",
+)
+@click.option(
+    "--fps",
+    type=click.FloatRange(min=0, min_open=True),
+    default=measurement.DEFAULT_FPS,
+    show_default=True,
+    help="Frame rate of the video.",
+)
+@click.option(
+    "--per",
+    type=click.Choice(tuple(measurement.PER_FRACTIONS)),
+    default="rev",
+    show_default=True,
+    help="What the frames span: a revolution, or a quarter turn as the essay counted.",
+)
+@click.option("--backspin", is_flag=True, help="Give the result as backspin (negative).")
+@pass_options
+def measure_spin(options, frames, fps, per, backspin):
+    """Spin from a video: one revolution in FRAMES frames gives fps / FRAMES Hz.
+
+    The essay counted the frames a marked line takes to turn a quarter (horizontal to vertical)
+    and multiplied by 4: its 4.29, 3.75, 6.67, 7.50, 8.57 Hz are 240/56, 240/64, 240/36,
+    240/32, 240/28.
+
+    \b
+    Examples:
+      rig measure spin --frames 24              240 fps, 24 frames per turn: 10.00 Hz
+      rig measure spin --frames 6 --per quarter the essay's count for 10 Hz
+      rig measure spin --frames 28 --backspin   -8.57 Hz
+    """
+    hz = measurement.spin_from_frames(frames, fps, per) * (-1 if backspin else 1)
+    if options.json:
+        emit_json({"spin_hz": hz, "frames": frames, "fps": fps, "per": per})
+    else:
+        click.echo(
+            f"{hz:.2f} Hz  ({fps:g} fps, {frames:g} frames per {'revolution' if per == 'rev' else per + ' turn'})"
+        )
+
+
+@measure.command("distance")
+@click.option("--pixels", required=True, type=click.FloatRange(min=0), help="The distance in the video, in pixels.")
+@click.option(
+    "--ruler-pixels",
+    required=True,
+    type=click.FloatRange(min=0, min_open=True),
+    help="The ruler's reference mark in the same frame, in pixels.",
+)
+@click.option(
+    "--ruler-m",
+    type=click.FloatRange(min=0, min_open=True),
+    default=measurement.DEFAULT_RULER_M,
+    show_default=True,
+    help="The real length of that reference mark, in m.",
+)
+@pass_options
+def measure_distance(options, pixels, ruler_pixels, ruler_m):
+    """Distance from a video against a ruler: pixels / ruler_pixels x ruler_m.
+
+    \b
+    Examples:
+      rig measure distance --pixels 1490 --ruler-pixels 45                 3.311 m
+      rig measure distance --pixels 1490 --ruler-pixels 90 --ruler-m 0.2   the essay's 20 cm mark
+    """
+    metres = measurement.distance_from_pixels(pixels, ruler_pixels, ruler_m)
+    if options.json:
+        emit_json({"distance_m": metres, "pixels": pixels, "ruler_pixels": ruler_pixels, "ruler_m": ruler_m})
+    else:
+        click.echo(f"{metres:.3f} m  ({pixels:g} px against {ruler_pixels:g} px = {ruler_m:g} m)")
+
+
+# ------------------------------------------------------------------------------ report, calibrate
+
+
+@click.command("report")
+@click.argument("name", type=SESSION)
+@model_options
+@click.option(
+    "--compare",
+    multiple=True,
+    type=ModelProfile(),
+    help="Another model curve on the plot (repeatable), e.g. roll or slide/physics.",
+)
+@click.option("--csv", "as_csv", is_flag=True, help="Print the per-setting table as CSV.")
+@json_option
+@click.option(
+    "--plot",
+    type=click.Path(dir_okay=False, writable=True, path_type=Path),
+    metavar="FILE.png",
+    help="Draw the essay's Graph 4 for this session: shots, means with error bars, model curves.",
+)
+@db_option
+@pass_options
+def report(options, name, sim_options, compare, as_csv, as_json, plot, db):
+    """Per setting: mean spin and distance, (max-min)/2 and standard deviation, model, residual.
+
+    The model is evaluated at each setting's mean measured spin (as Graph 4 plots the points
+    against the curve); residual = measured - model. A shot's spin is its video measurement
+    when entered, else the motor speeds at the instant of firing, else the setting.
+
+    \b
+    Examples:
+      rig session import --essay essay && rig report essay      the essay's Table 4
+      rig report essay --profile physics --model roll
+      rig report sweep --plot graph4.png --compare slide/physics --compare roll
+      rig report sweep --json
+    """
+    import spinrig.host.experiment.report as rep
+
+    if as_csv and _json(options, as_json):
+        raise click.UsageError("choose one of --csv and --json")
+    with ShotLog(db, create=False) as log:
+        s = log.session(name)
+        shots = rep.measured_shots(log, s)
+    with simulation_errors():
+        rows = rep.with_predictions(rep.summarise(shots), sim_options)
+        per_shot = rep.shot_rms(shots, sim_options)
+        if plot:
+            curves = [(rep.model_label(sim_options), sim_options)]
+            curves += [
+                (rep.model_label(o), o)
+                for o in (
+                    SimOptions(model=m, aero=sim_options.aero, profile=p or sim_options.profile) for m, p in compare
+                )
+            ]
+            rep.plot_graph4(plot, s, rows, shots, curves)
+    if _json(options, as_json):
+        emit_json(rep.as_records(rows))
+    elif as_csv:
+        click.echo(rep.as_csv(rows), nl=False)
+    else:
+        click.echo(rep.as_text(s, rows, sim_options, len(shots), per_shot))
+    if plot:
+        click.echo(f"plot: {plot}", err=as_csv or _json(options, as_json))
+
+
+@click.command("calibrate")
+@click.argument("name", type=SESSION)
+@click.option(
+    "--fit",
+    "fit_names",
+    type=ParameterList(),
+    default=",".join(RIG_FIT),
+    show_default=True,
+    help="Parameters to fit (the rest stay at the base profile's values); the default is the "
+    "built-in `rig` profile's fit.",
+)
+@click.option(
+    "--model",
+    type=click.Choice(tuple(m for m in MODELS if m != "essay")),
+    default="slide",
+    show_default=True,
+    help="Bounce law the parameters are fitted for.",
+)
+@click.option(
+    "--aero", type=click.Choice(tuple(AERO)), default="stepanek", show_default=True, help="Drag/lift coefficient set."
+)
+@click.option(
+    "--base-profile",
+    type=PROFILE,
+    default="physics",
+    show_default=True,
+    help="Where the parameters not fitted come from.",
+)
+@click.option(
+    "--set",
+    "assignments",
+    type=ASSIGNMENT,
+    multiple=True,
+    metavar="NAME=VALUE",
+    help="Hold a parameter at this value (repeatable).",
+)
+@click.option("--save-profile", metavar="PROFILE", help="Save the fit as a user profile for --profile PROFILE.")
+@click.option("--description", help="Description stored in the saved profile.")
+@json_option
+@db_option
+@pass_options
+def calibrate(options, name, fit_names, model, aero, base_profile, assignments, save_profile, description, as_json, db):
+    """Least-squares fit of simulation parameters to a session's shots, each at its measured spin.
+
+    Reports values with standard errors, their correlations, the RMS and the leave-one-setting-out
+    RMS (each setting predicted by a fit without it). Refuses when the data cannot determine a
+    parameter. A saved profile is a TOML file in $XDG_CONFIG_HOME/spinrig/profiles with its
+    provenance, usable wherever --profile is (rig spin, predict, table, aim, report).
+
+    \b
+    Examples:
+      rig calibrate essay                                 reproduces the built-in `rig` profile
+      rig calibrate sweep --save-profile court2
+      rig calibrate sweep --fit mu,e_y,launch_vy_per_hz --model slide
+      rig calibrate sweep --model roll --fit mu --set e_y=0.7
+    """
+    import spinrig.host.experiment.calibrate as cal
+    from spinrig.sim.profiles import BUILT_IN, user_profile_dir
+
+    if save_profile in BUILT_IN:
+        raise click.BadParameter(
+            f"{save_profile!r} is a built-in profile: choose another name", param_hint="'--save-profile'"
+        )
+    held = sorted(set(fit_names) & {name for name, _ in assignments})
+    if held:
+        raise click.BadParameter(
+            f"{', '.join(held)} cannot be both fitted (--fit) and held (--set): drop it from one of them",
+            param_hint="'--set'",
+        )
+    replacing = bool(save_profile) and (user_profile_dir() / f"{save_profile}.toml").exists()
+    with ShotLog(db, create=False) as log:
+        s = log.session(name)
+        with simulation_errors():
+            result = cal.fit_session(
+                log, s, fit_names, model=model, aero=aero, base_profile=base_profile, overrides=dict(assignments)
+            )
+    saved = None
+    if save_profile:
+        with simulation_errors():
+            saved = cal.save_profile(save_profile, s, result, description)
+    if _json(options, as_json):
+        emit_json({**cal.as_record(s, result), "saved_profile": str(saved) if saved else None})
+        return
+    click.echo(cal.as_text(s, result))
+    if saved:
+        hint = "" if aero == "stepanek" else f" --aero {aero}"
+        verb = "replaced the earlier" if replacing else "saved"
+        click.echo(
+            f"\n{verb} profile {save_profile} in {saved}: use it with --profile {save_profile}{hint} "
+            f"(rig spin, predict, table, aim, report)"
+        )

@@ -1,0 +1,227 @@
+"""Hold the rig safely: open the port, HELLO, keepalive, and stop the motors on every way out.
+
+The motors spin only while `rig` holds the rig. Every exit from a `with RigConnection(...)`
+block — normal return, `q`, Ctrl-C, SIGTERM/SIGHUP (turned into the same unwinding), any
+exception — sends STOP if this process commanded motion and the port still works. When the
+port is gone (cable pulled, emulator killed) STOP cannot be sent; the firmware's host lease
+(lease_ms) then stops the motors because the keepalive stopped with us.
+"""
+
+import os
+import signal
+import sys
+import threading
+import warnings
+
+import spinrig.host.base.errors as errors
+import spinrig.host.device.ports as ports
+from spinrig.host.device.tap import PortTap, stderr_frame_printer
+
+STOP_TIMEOUT_S = 0.5
+HELLO_TIMEOUT_S = 6.0  # the Uno's bootloader runs 0.5-2 s after the port opens
+
+
+def register_url_handlers():
+    """Make pyserial know `emu://` (the emulated rig), once; a no-op if the emulator is absent."""
+    try:
+        from spinrig.host.emulator.harness import register
+    except ImportError:
+        return
+    register()
+
+
+def open_serial(url, baud):
+    """The pyserial port for a device path or URL; one-line errors with the right exit code."""
+    import serial
+
+    register_url_handlers()
+    try:
+        return serial.serial_for_url(url, baudrate=baud, timeout=0.05, write_timeout=1.0)
+    except ValueError as exc:
+        raise errors.BadInput(f"port {url}: {exc}") from exc
+    except serial.SerialException as exc:
+        reason = os.strerror(exc.errno) if isinstance(exc.errno, int) else " ".join(str(exc).split())
+        raise errors.Unreachable(
+            f"cannot open {url}: {reason}: check the cable, or choose another port with --port (`rig ports` lists them)"
+        ) from exc
+    except (RuntimeError, OSError) as exc:  # EmulatorNotBuilt / EmulatorError and OS failures
+        raise errors.Unreachable(" ".join(str(exc).split())) from exc
+
+
+class SignalGuard:
+    """SIGTERM and SIGHUP raise Terminated in the main thread, so `finally` blocks run as for Ctrl-C."""
+
+    SIGNALS = (signal.SIGTERM, signal.SIGHUP)
+
+    def __init__(self):
+        self._saved = {}
+
+    def __enter__(self):
+        if threading.current_thread() is threading.main_thread():
+            for signum in self.SIGNALS:
+                self._saved[signum] = signal.signal(signum, self._raise)
+        return self
+
+    def __exit__(self, *exc):
+        for signum, handler in self._saved.items():
+            signal.signal(signum, handler)
+        self._saved.clear()
+        return False
+
+    @staticmethod
+    def _raise(signum, frame):
+        raise errors.Terminated(signum)
+
+
+class _InterruptsIgnored:
+    """A second Ctrl-C (or SIGTERM) while the motors are being stopped must not abort the STOP."""
+
+    def __init__(self):
+        self._saved = {}
+
+    def __enter__(self):
+        if threading.current_thread() is threading.main_thread():
+            for signum in (signal.SIGINT, *SignalGuard.SIGNALS):
+                self._saved[signum] = signal.signal(signum, signal.SIG_IGN)
+        return self
+
+    def __exit__(self, *exc):
+        for signum, handler in self._saved.items():
+            signal.signal(signum, handler)
+        return False
+
+
+class RigConnection:
+    """A connected rig for the duration of a `with` block (see the module docstring).
+
+    Commands that may move the motors go through `spin`, `motor`, `arm` and `fire` here, which
+    remember that STOP is owed at the end. Everything else is on `.client`.
+    """
+
+    def __init__(
+        self, port=None, *, baud=115200, verbose=0, hello_timeout_s=HELLO_TIMEOUT_S, keepalive=True, frame_listener=None
+    ):
+        self.requested_port = port
+        self.baud = baud
+        self.verbose = verbose
+        self.hello_timeout_s = hello_timeout_s
+        self.keepalive = keepalive
+        self.frame_listener = frame_listener
+        self.url = None
+        self.serial = None
+        self.tap = None
+        self.client = None
+        self.events = None
+        self.hello = None
+        self.motion_commanded = False
+        self.motors_after = None  # how close() left them: errors.MOTORS_* or None
+        self._signals = SignalGuard()
+
+    # ---------------------------------------------------------------- lifetime
+
+    def __enter__(self):
+        self._signals.__enter__()
+        try:
+            self.url = ports.resolve(self.requested_port)
+            self.serial = open_serial(self.url, self.baud)
+            self.tap = PortTap(self.serial)
+            if self.verbose:
+                self.tap.add_listener(stderr_frame_printer())
+            if self.frame_listener is not None:
+                self.tap.add_listener(self.frame_listener)
+            from spinrig.host.device.client import Client
+            from spinrig.host.device.spinning import EventFeed
+
+            self.client = Client(self.tap)
+            self.events = EventFeed(self.client)
+            self.hello = self._connect()
+            if self.keepalive:
+                self.client.start_keepalive()
+        except BaseException:
+            self.close()
+            raise
+        return self
+
+    def __exit__(self, exc_type, exc, tb):
+        self.close()
+        if isinstance(exc, (KeyboardInterrupt, errors.Terminated)):
+            errors.note_motors(exc, self.motors_after)
+        return False
+
+    def _connect(self):
+        import spinrig.host.device.client as clientlib
+
+        try:
+            with warnings.catch_warnings(record=True) as caught:
+                warnings.simplefilter("always", clientlib.ProtocolVersionWarning)
+                hello = self.client.connect(timeout=self.hello_timeout_s)
+        except clientlib.DeviceTimeout as exc:
+            raise errors.Unreachable(
+                f"no HELLO from a rig on {self.url} within {self.hello_timeout_s:g} s: is the spinrig "
+                "firmware on it (`rig flash`) and is this the right port (`rig ports`)?"
+            ) from exc
+        for warning in caught:
+            print(f"rig: warning: {warning.message}", file=sys.stderr, flush=True)
+        return hello
+
+    def close(self):
+        """Stop the motors if we moved them and the link still works; then release everything.
+
+        `motors_after` says what happened to them: MOTORS_STOPPED (STOP sent and acknowledged),
+        MOTORS_LEASE (they may run until the firmware's lease stops them), None (not moved).
+        """
+        with _InterruptsIgnored():
+            try:
+                if self.client is not None and self.motion_commanded:
+                    self.motors_after = errors.MOTORS_LEASE
+                    if self.link_alive():
+                        try:
+                            self.client.stop(timeout=STOP_TIMEOUT_S)
+                            self.motion_commanded = False
+                            self.motors_after = errors.MOTORS_STOPPED
+                        except Exception:
+                            pass  # the lease stops the motors when the link is really gone
+            finally:
+                for part in (self.client, self.serial):
+                    if part is not None:
+                        try:
+                            part.close()
+                        except Exception:
+                            pass
+                self.client = self.serial = None
+                self._signals.__exit__()
+
+    def link_alive(self):
+        return self.client is not None and self.client.link_error is None
+
+    def check_link(self):
+        """Unreachable (exit 4) once the port has failed: the cable was pulled or the device vanished."""
+        if self.client is not None and self.client.link_error is not None:
+            raise errors.Unreachable(errors.lost_link_line(self.client.link_error, self.url))
+
+    # ---------------------------------------------------------------- commands that move things
+
+    def spin(self, hz):
+        self.motion_commanded = True
+        return self.client.spin(hz)
+
+    def motor(self, motor, duty_pm):
+        self.motion_commanded = True
+        return self.client.motor(motor, duty_pm)
+
+    def arm(self):
+        self.motion_commanded = True
+        return self.client.arm()
+
+    def fire(self):
+        self.motion_commanded = True
+        return self.client.fire()
+
+    def stop(self):
+        reply = self.client.stop()
+        self.motion_commanded = False
+        return reply
+
+    def estop(self):
+        """The E-stop byte: both motors off at once (no slew), latched until CLEAR."""
+        self.client.estop()

@@ -1,0 +1,167 @@
+"""Campaign planning (shot order) and progress (which slot comes next, what is pending).
+
+Order modes:
+- `as-given`: the settings in the order listed, all trials of one setting back to back, as the
+  essay's author shot (one spin-up per setting).
+- `random`: randomised complete blocks: trial round k visits every setting once, in its own
+  shuffled order. Slow drifts (a loosening clamp, a warming motor, a tiring operator) then
+  spread over all settings instead of biasing one; the seed is stored, so the order is
+  reproducible.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import fcntl
+import os
+import random
+from dataclasses import dataclass
+from pathlib import Path
+
+from spinrig.host.experiment.shotlog import Session, Shot, ShotLog, ShotLogError, Slot
+
+ORDER_MODES = ("as-given", "random")
+
+
+def plan_slots(spins: list[float], trials: int, order: str = "as-given", seed: int | None = None) -> list[Slot]:
+    """The run order of a campaign as Slots (position, setting, trial)."""
+    if order not in ORDER_MODES:
+        raise ValueError(f"order must be one of {', '.join(ORDER_MODES)}, got {order!r}")
+    if len(set(spins)) != len(spins):
+        raise ValueError("each spin setting may be listed once (use --trials for repeats)")
+    if order == "as-given":
+        pairs = [(s, t) for s in spins for t in range(1, trials + 1)]
+    else:
+        rng = random.Random(seed)
+        pairs = []
+        for trial in range(1, trials + 1):
+            block = list(spins)
+            rng.shuffle(block)
+            pairs += [(s, trial) for s in block]
+    return [Slot(position, s, t) for position, (s, t) in enumerate(pairs)]
+
+
+@dataclass(frozen=True)
+class Progress:
+    """Where a campaign stands: done/skipped slots, a fired-but-unmeasured shot, what is open."""
+
+    plan: tuple[Slot, ...]
+    done: dict[int, Shot]  # position -> its measured shot
+    skipped: dict[int, Shot]  # position -> its skip record
+    pending: dict[int, Shot]  # position -> fired, not yet measured (the run was interrupted)
+
+    def open_slots(self, include_skipped: bool = False) -> list[Slot]:
+        """Slots still to shoot, in run order (pending ones first: the ball already flew)."""
+        closed = set(self.done) | (set() if include_skipped else set(self.skipped))
+        todo = [s for s in self.plan if s.position not in closed]
+        return sorted(todo, key=lambda s: (s.position not in self.pending, s.position))
+
+    @property
+    def n_done(self) -> int:
+        return len(self.done)
+
+    @property
+    def n_planned(self) -> int:
+        return len(self.plan)
+
+
+def progress(log: ShotLog, session: Session) -> Progress:
+    done, skipped, pending = {}, {}, {}
+    for shot in log.shots(session, statuses=("ok", "skipped", "pending")):
+        table = {"ok": done, "skipped": skipped, "pending": pending}[shot.status]
+        table[shot.position] = shot  # the latest record of a slot wins
+    # A slot measured after an earlier skip counts as done, not skipped.
+    for position in done:
+        skipped.pop(position, None)
+        pending.pop(position, None)
+    return Progress(tuple(log.plan(session)), done, skipped, pending)
+
+
+def done_line(name: str, prog: Progress) -> str:
+    """What `session run` says when nothing is left to shoot."""
+    shots = "the only shot" if prog.n_planned == 1 else f"all {prog.n_planned} shots"
+    verb = "is" if prog.n_planned == 1 else "are"
+    return f"{shots} of {name} {verb} done ({prog.n_done} measured, {len(prog.skipped)} skipped): rig report {name}"
+
+
+@contextlib.contextmanager
+def run_lock(db_path: Path, session_name: str):
+    """One `session run` per session at a time (two would shoot the same slot twice).
+
+    An flock on a file beside the log: the kernel releases it when the holder exits, however it
+    exits (kill -9 included), so a crashed run never blocks the next one.
+    """
+    path = Path(db_path).with_name(f".{Path(db_path).name}.{session_name}.run-lock")
+    with open(path, "a+") as handle:
+        try:
+            fcntl.flock(handle, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except BlockingIOError:
+            handle.seek(0)
+            holder = handle.read().strip() or "?"
+            raise ShotLogError(
+                f"session {session_name!r} is being run by another process (pid {holder}): "
+                "finish or quit that run first"
+            ) from None
+        handle.seek(0)
+        handle.truncate()
+        handle.write(str(os.getpid()))
+        handle.flush()
+        try:
+            yield
+        finally:
+            fcntl.flock(handle, fcntl.LOCK_UN)
+
+
+def _num(value, fmt):
+    return "" if value is None else format(value, fmt)
+
+
+def describe_session(session: Session, prog: Progress, shots: list[Shot]) -> str:
+    """`rig session show`: the header, then every record in the order it was made."""
+    from spinrig.host.base.text import plural, table
+
+    seeded = f" (seed {session.seed})" if session.seed is not None else ""
+    lines = [
+        f"session {session.name}: {session.source}, created {session.created_at[:19].replace('T', ' ')} UTC",
+        f"  plan: {plural(len(session.spins), 'setting')} x {plural(session.trials, 'trial')}, "
+        f"order {session.order_mode}{seeded}: " + ", ".join(f"{s:g}" for s in session.spins) + " Hz",
+        f"  progress: {prog.n_done} of {prog.n_planned} measured, {len(prog.skipped)} skipped, "
+        f"{len(prog.pending)} fired but not measured",
+    ]
+    if session.note:
+        lines.append(f"  note: {session.note}")
+    if not shots:
+        return "\n".join(lines + ["", f"no shots yet: rig session run {session.name}"])
+    rows = [
+        [
+            shot.position + 1,
+            _num(shot.setting_hz, "g"),
+            shot.trial,
+            shot.status,
+            _num(shot.spin_hz, ".2f"),
+            shot.spin_source or "",
+            _num(shot.distance_m, ".3f"),
+            _num(shot.first_bounce_m, ".3f"),
+            "" if shot.motor_a_hz is None else f"{shot.motor_a_hz:.2f}/{shot.motor_b_hz:.2f}",
+            _num(shot.predicted_m, ".3f"),
+            (shot.entered_at or shot.recorded_at)[11:19],
+            shot.entry or shot.note,
+        ]
+        for shot in shots
+    ]
+    headers = [
+        "#",
+        "set Hz",
+        "trial",
+        "status",
+        "spin Hz",
+        "from",
+        "dist m",
+        "1st m",
+        "motors A/B Hz",
+        "pred m",
+        "time",
+        "entry / note",
+    ]
+    align = [">", ">", ">", "<", ">", "<", ">", ">", ">", ">", "<", "<"]
+    return "\n".join(lines + ["", table(rows, headers, align=align)])

@@ -1,0 +1,485 @@
+"""The shot log: campaigns and every shot fired, kept in SQLite in the user's data dir.
+
+Durability rules (why the code looks the way it does):
+- WAL journal + synchronous=FULL: a committed shot survives kill -9 and power loss.
+- One transaction per event: a firing is committed the moment the SHOT event arrives (status
+  'pending'), its measurement in a second transaction (status 'ok'). A process killed while the
+  operator types loses only the text being typed; `session run` offers the pending shot again.
+- Nothing is deleted: a redone firing is kept with status 'redone', a skipped slot as 'skipped'.
+- The schema version lives in PRAGMA user_version and only moves forward through MIGRATIONS;
+  a file that is not a spinrig log, is damaged, or comes from a newer spinrig raises
+  ShotLogError (one line) and is never touched, let alone reset.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import sqlite3
+from dataclasses import asdict, dataclass, fields
+from datetime import datetime, timezone
+from pathlib import Path
+
+from spinrig.host.base.errors import BadInput
+
+# PRAGMA application_id marks the file as ours ("SPIN"), so a foreign SQLite file is refused.
+APPLICATION_ID = 0x5350494E
+DB_FILENAME = "shots.sqlite3"
+SHOT_STATUSES = ("pending", "ok", "skipped", "redone")
+SPIN_SOURCES = ("video", "motors", "setting")
+
+
+class ShotLogError(BadInput):
+    """A shot-log problem the user must fix: one line, exit code 2 (bad input: the file or name)."""
+
+
+class NoShotLog(ShotLogError):
+    """A command that only reads the log (or needs a session in it) found no log file."""
+
+    def __init__(self, path, given):
+        self.given = given
+        super().__init__(
+            f"no shot log at {path}: check --db / RIG_DB (`rig session new` or `rig session import` start one there)"
+            if given
+            else f"no sessions yet ({path} does not exist): `rig session new NAME --spins ...` or "
+            "`rig session import --essay essay`"
+        )
+
+
+class SessionExists(ShotLogError):
+    """A new session would take the name of one in the log."""
+
+    def __init__(self, name, fix):
+        super().__init__(f"session {name!r} already exists: {fix} or see it with `rig session show {name}`")
+        self.name = name
+
+
+def data_dir() -> Path:
+    """$XDG_DATA_HOME/spinrig (default ~/.local/share/spinrig)."""
+    base = os.environ.get("XDG_DATA_HOME") or os.path.join(os.path.expanduser("~"), ".local", "share")
+    return Path(base) / "spinrig"
+
+
+def default_db_path() -> Path:
+    return data_dir() / DB_FILENAME
+
+
+def now_iso() -> str:
+    return datetime.now(timezone.utc).isoformat(timespec="milliseconds").replace("+00:00", "Z")
+
+
+# ------------------------------------------------------------------------------------ schema
+# MIGRATIONS[v] takes a database at user_version v to v + 1. A new file runs them all, so the
+# upgrade path is exercised by every fresh log, not only by old files.
+
+
+def _run_script(db: sqlite3.Connection, script: str) -> None:
+    """Run DDL statements inside the caller's transaction (executescript would COMMIT first)."""
+    for statement in script.split(";"):
+        if statement.strip():
+            db.execute(statement)
+
+
+def _create_v1(db: sqlite3.Connection) -> None:
+    _run_script(
+        db,
+        """
+        CREATE TABLE sessions (
+            id INTEGER PRIMARY KEY,
+            name TEXT NOT NULL UNIQUE,
+            created_at TEXT NOT NULL,
+            spins_json TEXT NOT NULL,
+            trials INTEGER NOT NULL CHECK (trials >= 1),
+            order_mode TEXT NOT NULL CHECK (order_mode IN ('as-given', 'random'))
+        );
+        CREATE TABLE shots (
+            id INTEGER PRIMARY KEY,
+            session_id INTEGER NOT NULL REFERENCES sessions(id),
+            setting_hz REAL NOT NULL,
+            trial INTEGER NOT NULL,
+            spin_hz REAL,
+            distance_m REAL,
+            recorded_at TEXT NOT NULL
+        );
+    """,
+    )
+
+
+def _v1_to_v2(db: sqlite3.Connection) -> None:
+    """v2: an explicit run order (plan), shot status, the SHOT event and richer measurements."""
+    _run_script(
+        db,
+        """
+        ALTER TABLE sessions ADD COLUMN seed INTEGER;
+        ALTER TABLE sessions ADD COLUMN source TEXT NOT NULL DEFAULT 'rig';
+        ALTER TABLE sessions ADD COLUMN note TEXT NOT NULL DEFAULT '';
+        CREATE TABLE plan (
+            session_id INTEGER NOT NULL REFERENCES sessions(id),
+            position INTEGER NOT NULL,
+            setting_hz REAL NOT NULL,
+            trial INTEGER NOT NULL,
+            PRIMARY KEY (session_id, position),
+            UNIQUE (session_id, setting_hz, trial)
+        );
+        ALTER TABLE shots ADD COLUMN position INTEGER;
+        ALTER TABLE shots ADD COLUMN status TEXT NOT NULL DEFAULT 'ok'
+            CHECK (status IN ('pending', 'ok', 'skipped', 'redone'));
+        ALTER TABLE shots ADD COLUMN spin_source TEXT;
+        ALTER TABLE shots ADD COLUMN first_bounce_m REAL;
+        ALTER TABLE shots ADD COLUMN target_hz REAL;
+        ALTER TABLE shots ADD COLUMN motor_a_hz REAL;
+        ALTER TABLE shots ADD COLUMN motor_b_hz REAL;
+        ALTER TABLE shots ADD COLUMN valve_ms INTEGER;
+        ALTER TABLE shots ADD COLUMN device_shot INTEGER;
+        ALTER TABLE shots ADD COLUMN valve_opened_at TEXT;
+        ALTER TABLE shots ADD COLUMN opened_a_hz REAL;
+        ALTER TABLE shots ADD COLUMN opened_b_hz REAL;
+        ALTER TABLE shots ADD COLUMN predicted_m REAL;
+        ALTER TABLE shots ADD COLUMN entered_at TEXT;
+        ALTER TABLE shots ADD COLUMN entry TEXT NOT NULL DEFAULT '';
+        ALTER TABLE shots ADD COLUMN note TEXT NOT NULL DEFAULT '';
+        CREATE INDEX shots_by_slot ON shots (session_id, position);
+    """,
+    )
+    # v1 planned "each setting, all its trials" (as-given) in the order the spins were listed;
+    # v1 shots were all measured by hand: spin is video-measured where given, else the setting.
+    for session_id, spins_json, trials in db.execute("SELECT id, spins_json, trials FROM sessions").fetchall():
+        slots = [(s, t) for s in json.loads(spins_json) for t in range(1, trials + 1)]
+        db.executemany(
+            "INSERT INTO plan VALUES (?, ?, ?, ?)", [(session_id, p, s, t) for p, (s, t) in enumerate(slots)]
+        )
+        db.execute(
+            """UPDATE shots SET position = (SELECT position FROM plan WHERE plan.session_id = shots.session_id
+                          AND plan.setting_hz = shots.setting_hz AND plan.trial = shots.trial),
+                          entered_at = recorded_at,
+                          spin_source = CASE WHEN spin_hz IS NULL THEN 'setting' ELSE 'video' END,
+                          spin_hz = COALESCE(spin_hz, setting_hz)
+                      WHERE session_id = ?""",
+            (session_id,),
+        )
+    orphans = db.execute("SELECT COUNT(*) FROM shots WHERE position IS NULL").fetchone()[0]
+    if orphans:
+        raise ShotLogError(f"cannot migrate: {orphans} v1 shot(s) match no planned setting/trial")
+
+
+MIGRATIONS = (_create_v1, _v1_to_v2)
+SCHEMA_VERSION = len(MIGRATIONS)
+
+
+# ------------------------------------------------------------------------------------ records
+
+
+@dataclass(frozen=True)
+class Session:
+    id: int
+    name: str
+    created_at: str
+    trials: int
+    order_mode: str
+    seed: int | None
+    source: str
+    note: str
+    spins: tuple[float, ...]
+
+
+@dataclass(frozen=True)
+class Slot:
+    """One planned shot: run-order position, spin setting and trial number."""
+
+    position: int
+    setting_hz: float
+    trial: int
+
+
+@dataclass(frozen=True)
+class Shot:
+    id: int
+    position: int
+    setting_hz: float
+    trial: int
+    status: str
+    spin_hz: float | None = None
+    spin_source: str | None = None
+    distance_m: float | None = None
+    first_bounce_m: float | None = None
+    target_hz: float | None = None
+    motor_a_hz: float | None = None
+    motor_b_hz: float | None = None
+    valve_ms: int | None = None
+    device_shot: int | None = None
+    valve_opened_at: str | None = None  # manual valve: when the operator said it opened,
+    opened_a_hz: float | None = None  # and the motor speeds read at that moment
+    opened_b_hz: float | None = None
+    predicted_m: float | None = None
+    recorded_at: str = ""
+    entered_at: str | None = None
+    entry: str = ""
+    note: str = ""
+
+    def as_dict(self) -> dict:
+        return asdict(self)
+
+
+SHOT_COLUMNS = tuple(f.name for f in fields(Shot))
+# Fields an import may carry for a shot (the database assigns ids).
+SHOT_IMPORT_FIELDS = tuple(c for c in SHOT_COLUMNS if c != "id")
+
+
+# ------------------------------------------------------------------------------------ the log
+
+
+class ShotLog:
+    """The open shot log. Use as a context manager; every write is its own transaction.
+
+    create=False is for commands that read the log or need a session already in it: a missing
+    file raises NoShotLog instead of leaving a new empty log (and folders) behind a typo in --db.
+    """
+
+    def __init__(self, path: Path | str | None = None, *, create: bool = True):
+        self.path = Path(path) if path else default_db_path()
+        if not create and not self.path.exists():
+            raise NoShotLog(self.path, given=bool(path))
+        self.path.parent.mkdir(parents=True, exist_ok=True)
+        try:
+            # isolation_level=None: no implicit transactions; each write opens BEGIN IMMEDIATE.
+            self.db = sqlite3.connect(self.path, isolation_level=None, timeout=10.0)
+        except sqlite3.Error as exc:
+            raise ShotLogError(f"cannot open shot log {self.path}: {exc}") from None
+        try:
+            self._check_and_migrate()
+        except BaseException:
+            self.db.close()
+            raise
+
+    def __enter__(self) -> ShotLog:
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()
+
+    def close(self) -> None:
+        self.db.close()
+
+    # -- opening ---------------------------------------------------------------------------
+    def _damaged(self, detail: str) -> ShotLogError:
+        return ShotLogError(
+            f"{self.path} is not a readable spinrig shot log ({detail}); "
+            f"it was left untouched: move it aside or choose another with --db"
+        )
+
+    def _check_and_migrate(self) -> None:
+        db = self.db
+        try:
+            app_id = db.execute("PRAGMA application_id").fetchone()[0]
+            version = db.execute("PRAGMA user_version").fetchone()[0]
+            tables = db.execute("SELECT COUNT(*) FROM sqlite_master").fetchone()[0]
+            check = db.execute("PRAGMA quick_check").fetchone()[0]
+        except sqlite3.DatabaseError as exc:
+            raise self._damaged(str(exc)) from None
+        if check != "ok":
+            raise self._damaged(f"integrity check: {check}")
+        if app_id != APPLICATION_ID and (tables or version):
+            raise self._damaged("a SQLite file of another application")
+        if version > SCHEMA_VERSION:
+            raise ShotLogError(
+                f"{self.path} uses shot-log schema v{version}, written by a newer spinrig; "
+                f"this one reads up to v{SCHEMA_VERSION}: upgrade spinrig"
+            )
+        db.execute("PRAGMA journal_mode=WAL")
+        db.execute("PRAGMA synchronous=FULL")
+        db.execute("PRAGMA foreign_keys=ON")
+        for step in range(version, SCHEMA_VERSION):
+            with self.transaction():
+                MIGRATIONS[step](db)
+                db.execute(f"PRAGMA user_version = {step + 1}")
+                db.execute(f"PRAGMA application_id = {APPLICATION_ID}")
+
+    def transaction(self):
+        return _Transaction(self.db)
+
+    @property
+    def schema_version(self) -> int:
+        return self.db.execute("PRAGMA user_version").fetchone()[0]
+
+    # -- sessions --------------------------------------------------------------------------
+    def create_session(
+        self,
+        name: str,
+        slots: list[Slot],
+        *,
+        spins,
+        trials: int,
+        order_mode: str,
+        seed: int | None = None,
+        source: str = "rig",
+        note: str = "",
+        created_at: str | None = None,
+        shots: list[dict] = (),
+    ) -> Session:
+        """A new session with its plan and, when imported, its shots: all or nothing."""
+        if self._session_row(name):
+            raise SessionExists(name, "choose another name")
+        try:
+            with self.transaction():
+                cur = self.db.execute(
+                    "INSERT INTO sessions (name, created_at, spins_json, trials, order_mode, seed, source, note)"
+                    " VALUES (?, ?, ?, ?, ?, ?, ?, ?)",
+                    (name, created_at or now_iso(), json.dumps(list(spins)), trials, order_mode, seed, source, note),
+                )
+                self.db.executemany(
+                    "INSERT INTO plan VALUES (?, ?, ?, ?)",
+                    [(cur.lastrowid, s.position, s.setting_hz, s.trial) for s in slots],
+                )
+                self._add_shots(cur.lastrowid, name, slots, shots)
+        except sqlite3.IntegrityError as exc:
+            raise ShotLogError(f"session {name!r} is inconsistent ({exc}): nothing was stored") from None
+        return self.session(name)
+
+    def _add_shots(self, session_id: int, name: str, slots: list[Slot], shots: list[dict]) -> None:
+        by_key = {(s.setting_hz, s.trial): s for s in slots}
+        for shot in shots:
+            slot = by_key.get((shot["setting_hz"], shot["trial"]))
+            if slot is None:
+                raise ShotLogError(
+                    f"shot at {shot['setting_hz']:g} Hz trial {shot['trial']} is not in the plan "
+                    f"of session {name!r}: nothing was stored"
+                )
+            values = {k: shot.get(k) for k in SHOT_IMPORT_FIELDS if shot.get(k) is not None}
+            values["position"] = slot.position
+            values.setdefault("recorded_at", now_iso())
+            cols = ["session_id", *values]
+            self.db.execute(
+                f"INSERT INTO shots ({', '.join(cols)}) VALUES ({', '.join('?' * len(cols))})",
+                (session_id, *values.values()),
+            )
+
+    def _session_row(self, name: str):
+        return self.db.execute(
+            "SELECT id, name, created_at, trials, order_mode, seed, source, note, spins_json"
+            " FROM sessions WHERE name = ?",
+            (name,),
+        ).fetchone()
+
+    def session(self, name: str) -> Session:
+        row = self._session_row(name)
+        if row is None:
+            known = self.session_names()
+            hint = f"known: {', '.join(known)}" if known else "there are none yet: `rig session new`"
+            raise ShotLogError(f"no session named {name!r} ({hint})")
+        *head, spins_json = row
+        return Session(*head, spins=tuple(json.loads(spins_json)))
+
+    def session_names(self) -> list[str]:
+        return [r[0] for r in self.db.execute("SELECT name FROM sessions ORDER BY created_at, id")]
+
+    def sessions(self) -> list[Session]:
+        return [self.session(n) for n in self.session_names()]
+
+    def plan(self, session: Session) -> list[Slot]:
+        return [
+            Slot(*r)
+            for r in self.db.execute(
+                "SELECT position, setting_hz, trial FROM plan WHERE session_id = ? ORDER BY position", (session.id,)
+            )
+        ]
+
+    def shots(self, session: Session, statuses=SHOT_STATUSES) -> list[Shot]:
+        marks = ",".join("?" * len(statuses))
+        rows = self.db.execute(
+            f"SELECT {', '.join(SHOT_COLUMNS)} FROM shots WHERE session_id = ? AND status IN ({marks}) ORDER BY id",
+            (session.id, *statuses),
+        )
+        return [Shot(*r) for r in rows]
+
+    # -- writes, one transaction each ------------------------------------------------------
+    def _insert_shot(self, session: Session, slot: Slot, **values) -> int:
+        values.setdefault("recorded_at", now_iso())
+        cols = ["session_id", "position", "setting_hz", "trial", *values]
+        with self.transaction():
+            cur = self.db.execute(
+                f"INSERT INTO shots ({', '.join(cols)}) VALUES ({', '.join('?' * len(cols))})",
+                (session.id, slot.position, slot.setting_hz, slot.trial, *values.values()),
+            )
+        return cur.lastrowid
+
+    def record_firing(
+        self,
+        session: Session,
+        slot: Slot,
+        *,
+        target_hz: float,
+        motor_a_hz: float | None,
+        motor_b_hz: float | None,
+        valve_ms: int | None,
+        device_shot: int | None,
+        predicted_m: float | None,
+        valve_opened_at: str | None = None,
+        opened_a_hz: float | None = None,
+        opened_b_hz: float | None = None,
+    ) -> int:
+        """Commit the SHOT event the moment it arrives; the measurement follows later."""
+        return self._insert_shot(
+            session,
+            slot,
+            status="pending",
+            target_hz=target_hz,
+            motor_a_hz=motor_a_hz,
+            motor_b_hz=motor_b_hz,
+            valve_ms=valve_ms,
+            device_shot=device_shot,
+            predicted_m=predicted_m,
+            valve_opened_at=valve_opened_at,
+            opened_a_hz=opened_a_hz,
+            opened_b_hz=opened_b_hz,
+        )
+
+    def record_measurement(
+        self,
+        shot_id: int,
+        *,
+        distance_m: float,
+        spin_hz: float,
+        spin_source: str,
+        first_bounce_m: float | None = None,
+        entry: str = "",
+        note: str = "",
+    ) -> None:
+        if spin_source not in SPIN_SOURCES:
+            raise ValueError(f"spin_source must be one of {SPIN_SOURCES}")
+        with self.transaction():
+            changed = self.db.execute(
+                "UPDATE shots SET status = 'ok', distance_m = ?, spin_hz = ?, spin_source = ?,"
+                " first_bounce_m = ?, entry = ?, note = ?, entered_at = ? WHERE id = ? AND status = 'pending'",
+                (distance_m, spin_hz, spin_source, first_bounce_m, entry, note, now_iso(), shot_id),
+            ).rowcount
+        if changed != 1:
+            raise ShotLogError(f"shot {shot_id} is not waiting for a measurement")
+
+    def close_firing(self, shot_id: int, status: str, note: str = "") -> None:
+        """End a pending firing without a measurement, kept for the record: 'redone' reopens
+        its slot for another firing, 'skipped' closes the slot."""
+        if status not in ("redone", "skipped"):
+            raise ValueError("a firing closes as 'redone' or 'skipped'")
+        with self.transaction():
+            self.db.execute(
+                "UPDATE shots SET status = ?, note = ?, entered_at = ? WHERE id = ? AND status = 'pending'",
+                (status, note, now_iso(), shot_id),
+            )
+
+    def record_skip(self, session: Session, slot: Slot, note: str = "") -> int:
+        return self._insert_shot(session, slot, status="skipped", note=note, entered_at=now_iso())
+
+
+class _Transaction:
+    """BEGIN IMMEDIATE ... COMMIT, rolled back on any exception (nothing half-written)."""
+
+    def __init__(self, db: sqlite3.Connection):
+        self.db = db
+
+    def __enter__(self):
+        self.db.execute("BEGIN IMMEDIATE")
+        return self.db
+
+    def __exit__(self, exc_type, exc, tb):
+        self.db.execute("COMMIT" if exc_type is None else "ROLLBACK")
+        return False

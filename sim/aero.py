@@ -21,6 +21,8 @@ class Coefficients:
     source: str
 
 
+DEFAULT_AERO = "stepanek"
+
 AERO = {
     c.name: c
     for c in (

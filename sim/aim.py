@@ -1,9 +1,8 @@
-"""aim(): the spins in -16..16 Hz that land the second bounce at a given distance."""
+"""aim(): the spins within a range (the rig's, else the essay's Table 1) that land the second bounce at a distance."""
 
 import numpy as np
 
 from spinrig.sim.model import predict, predict_many
-from spinrig.sim.params import SPIN_LIMIT_HZ
 
 GRID_HZ = 0.1  # scan step; the physics curves change by < 3 mm per step
 JUMP_M = 0.05  # a change larger than this between scan points is a discontinuity (essay mode)
@@ -22,16 +21,18 @@ class Unreachable(ValueError):
         super().__init__(f"{distance_m:.3f} m is unreachable; reachable {word} {spans} m")
 
 
-def aim(distance_m, **options):
+def aim(distance_m, *, limit_hz=None, **options):
     """Every spin (Hz, ascending) whose predicted distance is `distance_m`, for predict()'s options.
 
-    Scans -16..16 Hz, then bisects each sign change of distance - target to 1e-9 Hz. A sign
+    Scans -limit_hz..limit_hz (the caller's spin range, e.g. the rig's; by default the range of
+    the essay's Table 1, over which its program was run), then bisects each sign change of distance - target to 1e-9 Hz. A sign
     change across a jump of the model (the essay's 10 Hz artifact) is not a solution; the essay
     program's own result is a staircase of steps of v_x h ~ 5e-5 m, so a solution may miss the
     target by up to MISS_M.
     """
     target = float(distance_m)
-    spins = np.linspace(-SPIN_LIMIT_HZ, SPIN_LIMIT_HZ, int(round(2 * SPIN_LIMIT_HZ / GRID_HZ)) + 1)
+    limit = table1_limit_hz() if limit_hz is None else float(limit_hz)
+    spins = np.linspace(-limit, limit, int(round(2 * limit / GRID_HZ)) + 1)
     miss = predict_many(spins, **options).distance_m - target
 
     def off(spin):
@@ -50,6 +51,13 @@ def aim(distance_m, **options):
     if not found:
         raise Unreachable(target, _ranges(miss + target))
     return sorted(found)
+
+
+def table1_limit_hz():
+    """The largest spin of the essay's Table 1 (its program's output over the rig's range)."""
+    from spinrig.sim.datasets import essay_table1
+
+    return max(abs(row.spin_hz) for row in essay_table1())
 
 
 def _bisect(f, low, high, f_low):

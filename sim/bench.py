@@ -23,6 +23,7 @@ import numpy as np
 
 from spinrig import sim
 from spinrig.sim import reference
+from spinrig.sim.aero import AERO
 from spinrig.sim.params import DEFAULTS
 
 
@@ -104,7 +105,7 @@ def accuracy(n=240, seed=2024):
     lanes = {k: rng.uniform(a, b, n) for k, (a, b) in jitter.items()}
     worst = 0.0
     for i, model in enumerate(("slide", "roll", "grip")):
-        for aero in ("stepanek", "cross"):
+        for aero in AERO:
             batch = sim.predict_many(spins, model=model, aero=aero, profile="physics", **lanes)
             for j in range(i, n, 3):  # every third lane per model: all spins, all models
                 p = {**DEFAULTS, **{k: float(v[j]) for k, v in lanes.items()}}

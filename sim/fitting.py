@@ -11,6 +11,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from spinrig.sim import params as P
+from spinrig.sim.aero import DEFAULT_AERO
 from spinrig.sim.model import predict_many
 from spinrig.sim.profiles import DATA_DIR, load_profile, profile_document, write_atomically
 from spinrig.sim.tomlwrite import dumps
@@ -80,7 +81,15 @@ def _solve(spins, distances, fit, x0, model, aero, base, fixed):
 
 
 def fit_parameters(
-    spins_hz, distances_m, fit=RIG_FIT, model="slide", base_profile="physics", *, aero="stepanek", groups=None, **fixed
+    spins_hz,
+    distances_m,
+    fit=RIG_FIT,
+    model="slide",
+    base_profile="physics",
+    *,
+    aero=DEFAULT_AERO,
+    groups=None,
+    **fixed,
 ):
     """Least-squares values of `fit` (parameter names) so that the model matches the distances.
 

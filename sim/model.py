@@ -7,7 +7,7 @@ import math
 from dataclasses import asdict, dataclass
 
 from spinrig.sim import params as P
-from spinrig.sim.aero import coefficients, drag_constant
+from spinrig.sim.aero import DEFAULT_AERO, coefficients, drag_constant
 from spinrig.sim.bounce import LAWS
 from spinrig.sim.flight import fly, sample
 from spinrig.sim.profiles import DEFAULT_PROFILE, MODELS, load_profile
@@ -117,7 +117,7 @@ def _prediction(spin, law, aero, profile, p, sim, trajectory=None):
     )
 
 
-def predict(spin_hz, *, model=None, aero="stepanek", profile=DEFAULT_PROFILE, trajectory=False, **params):
+def predict(spin_hz, *, model=None, aero=DEFAULT_AERO, profile=DEFAULT_PROFILE, trajectory=False, **params):
     """Where the ball lands at its second bounce, launched with `spin_hz` (negative = backspin).
 
     model: slide | roll | grip (bounce laws, sim/bounce.py) or essay (the essay's program,
@@ -149,7 +149,7 @@ def predict(spin_hz, *, model=None, aero="stepanek", profile=DEFAULT_PROFILE, tr
     return _prediction(spin, law, aero, prof.name, p, sim, path)
 
 
-def predict_many(spins_hz, *, model=None, aero="stepanek", profile=DEFAULT_PROFILE, **params):
+def predict_many(spins_hz, *, model=None, aero=DEFAULT_AERO, profile=DEFAULT_PROFILE, **params):
     """predict() over numpy arrays: `spins_hz` and any parameter may be arrays (broadcast together).
 
     Returns one Prediction whose numbers are arrays of the broadcast shape; a lane whose ball

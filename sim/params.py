@@ -58,8 +58,6 @@ NAMES = tuple(PARAMETERS)
 DEFAULTS = {name: p.default for name, p in PARAMETERS.items()}
 PLUS_MINUS = {name: p.plus_minus for name, p in PARAMETERS.items() if p.plus_minus}
 
-SPIN_LIMIT_HZ = 16.0  # the rig's spin range: -16..16 Hz, negative = backspin
-
 
 def sense(spin_hz):
     """ "topspin", "backspin" or "no spin" for a signed spin."""

@@ -7,6 +7,8 @@ ground. ~2 ms per prediction; used by tests/sim and `make bench-sim`, never by p
 
 import math
 
+from spinrig.sim.aero import DEFAULT_AERO  # a name only: the coefficients below are written out again
+
 COEFFICIENTS = {"stepanek": (0.508, 22.503, 4.196, 2.022, 0.981), "cross": (0.55, 22.5, 4.2, 2.0, 1.0)}
 
 
@@ -58,7 +60,7 @@ def bounce(vx1, vy1, omega1, p, model):
     return vx2, vy2, omega2
 
 
-def distance(spin_hz, p, model="slide", aero="stepanek"):
+def distance(spin_hz, p, model="slide", aero=DEFAULT_AERO):
     """(first contact x, second contact x) for the parameter dict p (every name given)."""
     spin_hz, p = float(spin_hz), {k: float(v) for k, v in p.items()}
     omega = 2 * math.pi * spin_hz

@@ -6,6 +6,7 @@ from dataclasses import asdict, dataclass
 import numpy as np
 
 from spinrig.sim import params as P
+from spinrig.sim.aero import DEFAULT_AERO
 from spinrig.sim.model import model_name, predict, predict_many
 from spinrig.sim.profiles import DEFAULT_PROFILE, load_profile
 
@@ -43,7 +44,7 @@ class Uncertainty:
 
 
 def uncertainty(
-    spin_hz, method="minmax", n=1000, seed=None, *, model=None, aero="stepanek", profile=DEFAULT_PROFILE, **params
+    spin_hz, method="minmax", n=1000, seed=None, *, model=None, aero=DEFAULT_AERO, profile=DEFAULT_PROFILE, **params
 ):
     """The distance's spread at `spin_hz` from the parameters' +- (the profile's, else the essay's).
 

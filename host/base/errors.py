@@ -1,73 +1,85 @@
-"""The host's errors: what the user can act on, and the documented exit code each one means."""
+"""The host's one error hierarchy: every error the user can act on is a RigError whose str() is the line shown.
 
-# The documented exit codes (README, `rig --help`).
-OK = 0
-INTERNAL = 1  # an unexpected error: a bug; -v shows the traceback
-USAGE = 2  # bad input: unknown option, out-of-range value, malformed --set, port choice
-NOT_READY = 3  # the rig did not reach READY in time
-UNREACHABLE = 4  # no device, no HELLO, lost connection, protocol mismatch
-DEVICE_FAULT = 5  # the device latched a fault or an emergency stop
-INTERRUPTED = 130  # Ctrl-C (128 + SIGINT); SIGTERM/SIGHUP give 128 + their number
+The exit code each class means is not here: host/cli/exitcodes.py maps classes to codes in one table.
 
-EXIT_CODES_HELP = (
-    "Exit codes: 0 ok, 2 bad input, 3 not READY in time, 4 device unreachable / no HELLO / "
-    "protocol mismatch, 5 device fault or E-stop, 130 interrupted (motors stopped if they ran)."
-)
+    RigError
+    ├── BadInput           a value, name or file the user gave is wrong
+    ├── NotReadyInTime     the rig did not reach READY within the timeout
+    ├── Unreachable        no port, no HELLO, the link was lost
+    ├── DeviceFault        the rig latched a fault or an emergency stop
+    ├── DeviceError        the device refused or failed a request
+    │   ├── NakError, DeviceTimeout, LinkError, ProtocolMismatch, UnsupportedRequest
+    ├── EmulatorError      the emulated rig failed or is not built (EmulatorNotBuilt)
+    └── ShotLogError       the shot log or a session in it (NoShotLog, SessionExists)
+"""
 
-# What an interrupted command did to the motors (RigConnection notes it on the exception).
+# What an interrupted command did to the motors (the motion tracker notes it on the exception).
 MOTORS_STOPPED = "motors stopped"
 MOTORS_LEASE = "motors not confirmed stopped: the rig's lease stops them"
 
-# NAK error names (protocol/spec.toml [[errors]]) by the exit code they mean for the user.
-NAK_EXIT_CODES = {
-    "FAULT_LATCHED": DEVICE_FAULT,
-    "ESTOP_LATCHED": DEVICE_FAULT,
-    "EEPROM": DEVICE_FAULT,
-    "OUT_OF_RANGE": USAGE,
-    "BAD_ARGUMENT": USAGE,
-    "UNKNOWN_KEY": USAGE,
-    "NO_ENCODERS": USAGE,
-    "WRONG_STATE": USAGE,
-    "NOT_ARMED": USAGE,
-    "NOT_READY": USAGE,
-}
-
-# What the user can do about a NAK, by its error name.
-NAK_FIXES = {
-    "FAULT_LATCHED": "see `rig status`, fix the cause, then `rig clear`",
-    "ESTOP_LATCHED": "make the rig safe, then `rig clear`",
-    "WRONG_STATE": "stop the motors first (`rig stop`)",
-    "NO_ENCODERS": "fit encoders and set `rig config set enc_ppr 20`",
-    "EEPROM": "the Uno's EEPROM may be worn: retry, then replace the board",
-    "UNKNOWN_MESSAGE": "the firmware is older than this host: run `rig flash`",
-}
-
 
 class RigError(Exception):
-    """An error the user can act on: `str()` is the one line shown, `exit_code` the exit status."""
-
-    exit_code = INTERNAL
-
-    def __init__(self, message, exit_code=None):
-        super().__init__(message)
-        if exit_code is not None:
-            self.exit_code = exit_code
+    """An error the user can act on: `str()` is the one line shown."""
 
 
 class BadInput(RigError):
-    exit_code = USAGE
+    """Bad input: an out-of-range value, a malformed option, no or several rigs found."""
 
 
 class NotReadyInTime(RigError):
-    exit_code = NOT_READY
+    """The rig did not reach READY in time."""
 
 
 class Unreachable(RigError):
-    exit_code = UNREACHABLE
+    """No device, no HELLO, a lost connection."""
 
 
 class DeviceFault(RigError):
-    exit_code = DEVICE_FAULT
+    """The device latched a fault or an emergency stop."""
+
+
+class DeviceError(RigError):
+    """Anything the device did (or failed to do) that ends a request."""
+
+
+class NakError(DeviceError):
+    """The device refused a request; name/code/description come from the spec's error table."""
+
+    def __init__(self, name: str, code: int = 0, description: str = "", request: str | None = None):
+        super().__init__(name, code, description, request)
+        self.name, self.code, self.description, self.request = name, code, description, request
+
+    def __str__(self) -> str:
+        head = f"{self.request} refused" if self.request else "refused"
+        return f"{head}: {self.name} ({self.code}): {self.description}".rstrip(": ")
+
+
+class DeviceTimeout(DeviceError):
+    """No reply within the timeout, retransmits included."""
+
+
+class LinkError(DeviceError):
+    """The port failed (cable pulled, emulator gone): nothing more can be sent or received."""
+
+
+class ProtocolMismatch(DeviceError):
+    """The firmware speaks another protocol major version; str() says what to do."""
+
+
+class UnsupportedRequest(DeviceError):
+    """The request is newer than the protocol minor the firmware speaks: refused before sending."""
+
+
+class EmulatorError(RigError, RuntimeError):
+    """The emulated rig's harness failed, refused a command, or went away."""
+
+
+class EmulatorNotBuilt(EmulatorError):
+    """The harness binary or the firmware image has not been built yet."""
+
+
+class ShotLogError(RigError):
+    """A shot-log problem the user must fix: the file, or a session name in it."""
 
 
 class Terminated(BaseException):

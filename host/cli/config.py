@@ -7,7 +7,7 @@ import click
 from spinrig.host.base.errors import BadInput
 from spinrig.host.cli.main import json_option, pass_options
 from spinrig.host.cli.output import emit_json, table
-from spinrig.host.cli.sim_options import SignedArgsCommand
+from spinrig.host.cli.params import SignedArgsCommand
 
 
 def _keys():
@@ -65,22 +65,11 @@ def describe(key, value):
     }
 
 
-def read_all(client):
-    """(ConfigKey, value) for every key the device has, in its order (CFG_LIST)."""
-    from spinrig.protocol import CONFIG_BY_ID
+def read_all(rig):
+    """(ConfigKey, value) for every key the device has that this host knows, in the device's order."""
+    from spinrig.protocol import CONFIG
 
-    first = client.request("CFG_LIST", index=0)
-    entries = [first]
-    entries += [client.request("CFG_LIST", index=i) for i in range(1, first["count"])]
-    return [(CONFIG_BY_ID[m["key"]], m["value"]) for m in entries if m["key"] in CONFIG_BY_ID]
-
-
-def read_value(client, key):
-    return client.request("CFG_GET", key=key.id)["value"]
-
-
-def write_value(client, key, value):
-    return client.request("CFG_SET", key=key.id, value=value)["value"]
+    return [(CONFIG[name], value) for name, value in rig.config_list().items() if name in CONFIG]
 
 
 @click.group()
@@ -114,7 +103,7 @@ def config_list(options):
       rig --json config list
     """
     with options.connect() as rig:
-        values = read_all(rig.client)
+        values = read_all(rig)
     if options.json:
         emit_json([describe(key, value) for key, value in values])
         return
@@ -147,7 +136,7 @@ def config_get(options, key):
       rig --json config get tol_pm
     """
     with options.connect() as rig:
-        value = read_value(rig.client, key)
+        value = rig.config_get(key.name)
     if options.json:
         emit_json(describe(key, value))
     else:
@@ -158,7 +147,7 @@ save_option = click.option("--save", is_flag=True, help="Also write the config t
 
 
 def _save(rig, save):
-    return rig.client.request("CFG_SAVE")["bytes"] if save else None
+    return rig.config_save() if save else None
 
 
 @config.command("set", cls=SignedArgsCommand)  # `set KEY -1` is a value, not an option
@@ -176,13 +165,13 @@ def config_set(options, key, value, save):
       rig config set enc_ppr 0 --save   open loop: no encoders fitted
       rig config set valve_pin 8 && rig config save
     """
-    from spinrig.host.device.client import NakError
+    from spinrig.host.base.errors import NakError
 
     value = checked_value(key, value)
     with options.connect() as rig:
-        before = read_value(rig.client, key)
+        before = rig.config_get(key.name)
         try:
-            stored = write_value(rig.client, key, value)
+            stored = rig.config_set(key.name, value)
         except NakError as exc:
             if exc.name not in ("OUT_OF_RANGE", "BAD_ARGUMENT"):
                 raise
@@ -230,7 +219,7 @@ def config_reset(options, save):
       rig config reset --save
     """
     with options.connect() as rig:
-        count = rig.client.request("CFG_RESET")["count"]
+        count = rig.config_reset()
         _save(rig, save)
     if options.json:
         emit_json({"reset": count, "saved": save})

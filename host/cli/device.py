@@ -107,8 +107,8 @@ def status(options):
     from spinrig.host.device.spinning import latched_problem, status_dict
 
     with options.connect() as rig:
-        now = rig.client.status()
-        counters = rig.client.counters()
+        now = rig.status()
+        counters = rig.counters()
         hello, url = rig.hello, rig.url
     if options.json:
         emit_json({"port": url, "hello": _hello_dict(hello), **status_dict(now), "counters": counters})
@@ -169,7 +169,7 @@ def _emergency_stop(rig):
 
     rig.estop()
     deadline = time.monotonic() + ESTOP_CONFIRM_S
-    while (state := rig.client.status().state) != "ESTOP":
+    while (state := rig.status().state) != "ESTOP":
         if time.monotonic() > deadline:
             raise Unreachable(f"sent the emergency stop but the rig reports {state}: switch off the motor supply")
         time.sleep(0.02)
@@ -189,7 +189,7 @@ def clear(options):
     from spinrig.host.device.spinning import describe_faults
 
     with options.connect() as rig:
-        cleared = rig.client.clear()
+        cleared = rig.clear()
     if options.json:
         emit_json({"was": cleared.was, "faults": list(cleared.faults)})
     elif cleared.was == "FAULT":

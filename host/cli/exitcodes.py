@@ -1,5 +1,9 @@
-"""The one place that turns every error reaching the command line into one line plus an exit code."""
+"""The one place that turns every error reaching the command line into one line plus an exit code.
 
+The error classes (host/base/errors.py) carry no exit codes: EXIT_CODES below is the one table.
+"""
+
+import contextlib
 import re
 import sys
 import traceback
@@ -7,15 +11,96 @@ import traceback
 import click
 
 from spinrig.host.base.errors import (
-    INTERNAL,
-    INTERRUPTED,
-    NAK_EXIT_CODES,
-    NAK_FIXES,
-    UNREACHABLE,
+    BadInput,
+    DeviceError,
+    DeviceFault,
+    DeviceTimeout,
+    EmulatorError,
+    LinkError,
+    NakError,
+    NotReadyInTime,
+    ProtocolMismatch,
     RigError,
+    ShotLogError,
     Terminated,
+    Unreachable,
+    UnsupportedRequest,
     lost_link_line,
 )
+
+# The documented exit codes (README, `rig --help`).
+OK = 0
+INTERNAL = 1  # an unexpected error: a bug; -v shows the traceback
+USAGE = 2  # bad input: unknown option, out-of-range value, malformed --set, port choice
+NOT_READY = 3  # the rig did not reach READY in time
+UNREACHABLE = 4  # no device, no HELLO, lost connection, protocol mismatch
+DEVICE_FAULT = 5  # the device latched a fault or an emergency stop
+INTERRUPTED = 130  # Ctrl-C (128 + SIGINT); SIGTERM/SIGHUP give 128 + their number
+
+EXIT_CODES_HELP = (
+    "Exit codes: 0 ok, 2 bad input, 3 not READY in time, 4 device unreachable / no HELLO / "
+    "protocol mismatch, 5 device fault or E-stop, 130 interrupted (motors stopped if they ran)."
+)
+
+# Error class -> exit code, the first class the error is an instance of decides (most specific
+# first). A NAK's code depends on which error the device named: NAK_EXIT_CODES.
+EXIT_CODES = (
+    (BadInput, USAGE),
+    (ShotLogError, USAGE),
+    (NotReadyInTime, NOT_READY),
+    (Unreachable, UNREACHABLE),
+    (DeviceFault, DEVICE_FAULT),
+    (DeviceError, UNREACHABLE),  # no reply, link lost, protocol mismatch, a request too new
+    (EmulatorError, UNREACHABLE),
+    (RigError, INTERNAL),
+)
+
+# NAK error names (protocol/spec.toml [[errors]]) by the exit code they mean for the user.
+NAK_EXIT_CODES = {
+    "FAULT_LATCHED": DEVICE_FAULT,
+    "ESTOP_LATCHED": DEVICE_FAULT,
+    "EEPROM": DEVICE_FAULT,
+    "OUT_OF_RANGE": USAGE,
+    "BAD_ARGUMENT": USAGE,
+    "UNKNOWN_KEY": USAGE,
+    "NO_ENCODERS": USAGE,
+    "WRONG_STATE": USAGE,
+    "NOT_ARMED": USAGE,
+    "NOT_READY": USAGE,
+}
+
+# What the user can do about a NAK, by its error name.
+NAK_FIXES = {
+    "FAULT_LATCHED": "see `rig status`, fix the cause, then `rig clear`",
+    "ESTOP_LATCHED": "make the rig safe, then `rig clear`",
+    "WRONG_STATE": "stop the motors first (`rig stop`)",
+    "NO_ENCODERS": "fit encoders and set `rig config set enc_ppr 20`",
+    "EEPROM": "the Uno's EEPROM may be worn: retry, then replace the board",
+    "UNKNOWN_MESSAGE": "the firmware is older than this host: run `rig flash`",
+}
+
+
+def exit_code(exc):
+    """The exit code of a RigError, from EXIT_CODES (and NAK_EXIT_CODES for a refused request)."""
+    if isinstance(exc, NakError):
+        return NAK_EXIT_CODES.get(exc.name, UNREACHABLE)
+    return next(code for cls, code in EXIT_CODES if isinstance(exc, cls))
+
+
+@contextlib.contextmanager
+def simulation_errors():
+    """The simulation's refusals (a ball that never lands, a fit the data cannot determine, a
+    profile that cannot be saved, no matplotlib) as one line naming the command, exit 2."""
+    from spinrig.sim import FitError, ProfileError
+    from spinrig.sim.plots import PlottingUnavailable
+
+    where = click.get_current_context().command_path
+    try:
+        yield
+    except (FitError, ProfileError, PlottingUnavailable) as exc:
+        raise BadInput(f"{where}: {exc}") from None
+    except ValueError as exc:
+        raise BadInput(f"{where}: simulation: {exc}") from None
 
 
 def _interrupted(head, exc):
@@ -24,28 +109,31 @@ def _interrupted(head, exc):
     return f"{head}: {motors}" if motors else head
 
 
-def _client_module():
-    try:
-        import spinrig.host.device.client as client
-    except ImportError:
-        return None
-    return client
-
-
 def _nak_line(exc):
-    name = getattr(exc, "name", type(exc).__name__)
-    description = getattr(exc, "description", "") or ""
-    request = getattr(exc, "request", None)
-    head = f"device refused {request}: {name}" if request else f"device refused: {name}"
+    head = f"device refused {exc.request}: {exc.name}" if exc.request else f"device refused: {exc.name}"
+    description = exc.description or ""
     line = f"{head} ({description.rstrip('.')})" if description else head
-    fix = NAK_FIXES.get(name)
-    return (f"{line}: {fix}" if fix else line), NAK_EXIT_CODES.get(name, UNREACHABLE)
+    fix = NAK_FIXES.get(exc.name)
+    return f"{line}: {fix}" if fix else line
+
+
+def _rig_error_line(exc):
+    """The line for a RigError: its own text, except where the device's words need the fix added."""
+    if isinstance(exc, NakError):
+        return _nak_line(exc)
+    if isinstance(exc, DeviceTimeout):
+        return f"no reply from the rig ({exc}): check the cable and --port"
+    if isinstance(exc, LinkError):
+        return lost_link_line(exc)
+    if isinstance(exc, DeviceError) and not isinstance(exc, (ProtocolMismatch, UnsupportedRequest)):
+        return f"device error: {exc}"
+    return str(exc)
 
 
 def describe(exc):
     """(one-line message, exit code) for any exception that reaches the command line."""
     if isinstance(exc, RigError):
-        return str(exc), exc.exit_code
+        return _rig_error_line(exc), exit_code(exc)
     if isinstance(exc, click.exceptions.UsageError):
         return _usage_line(exc), exc.exit_code
     if isinstance(exc, click.ClickException):
@@ -54,26 +142,10 @@ def describe(exc):
         return _interrupted(f"terminated by signal {exc.signum}", exc), 128 + exc.signum
     if isinstance(exc, (KeyboardInterrupt, click.Abort)):
         return _interrupted("interrupted", exc), INTERRUPTED
-    client = _client_module()
-    if client is not None:
-        if isinstance(exc, client.NakError):
-            return _nak_line(exc)
-        if isinstance(exc, client.ProtocolMismatch):
-            return str(exc), UNREACHABLE
-        if isinstance(exc, client.DeviceTimeout):
-            return f"no reply from the rig ({exc}): check the cable and --port", UNREACHABLE
-        if isinstance(exc, client.LinkError):
-            return lost_link_line(exc), UNREACHABLE
-        if isinstance(exc, client.UnsupportedRequest):
-            return str(exc), UNREACHABLE
-        if isinstance(exc, client.DeviceError):
-            return f"device error: {exc}", UNREACHABLE
     import serial
 
     if isinstance(exc, serial.SerialException):
         return f"serial port: {exc}: check the cable, or choose another port (`rig ports`)", UNREACHABLE
-    if type(exc).__name__ in ("EmulatorNotBuilt", "EmulatorError"):
-        return str(exc), UNREACHABLE
     first = str(exc).strip().splitlines()[0] if str(exc).strip() else ""
     return f"internal error: {type(exc).__name__}: {first} (rerun with -v for the traceback)", INTERNAL
 

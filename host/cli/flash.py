@@ -129,10 +129,10 @@ def flash(options, flash_port, project_dir):
     if not options.json:
         click.echo(f"building and uploading to {port} ...", err=True)
     run_pio(project, ["-t", "upload", "--upload-port", port], quiet)
+    from spinrig.host.cli.main import rig_connection
     from spinrig.host.cli.versions import compatibility
-    from spinrig.host.device.connection import RigConnection
 
-    with RigConnection(port, baud=options.baud, verbose=options.verbose) as rig:
+    with rig_connection(port, baud=options.baud, verbose=options.verbose) as rig:
         hello = rig.hello
     if options.json:
         emit_json(

@@ -78,7 +78,7 @@ class RigGroup(LazyGroup):
         _route_library_logs(verbose)
         try:
             result = super().main(argv, prog_name or "rig", standalone_mode=False, **extra)
-            code = result if isinstance(result, int) else errors.OK
+            code = result if isinstance(result, int) else exitcodes.OK
         except click.exceptions.Exit as exc:
             code = exc.exit_code
         except (Exception, KeyboardInterrupt, errors.Terminated) as exc:
@@ -111,39 +111,45 @@ def _route_library_logs(verbose):
     logger.addHandler(handler)
 
 
+def rig_connection(port, **kwargs):
+    """A RigConnection on `port` (autodetected when None), with pyserial knowing `emu://`."""
+    from spinrig.host.device.connection import RigConnection
+    from spinrig.host.emulator.harness import register
+
+    register()
+    return RigConnection(port, **kwargs)
+
+
 @dataclass
 class RigOptions:
     """The group's global options, handed to every subcommand through click's context."""
 
-    port: str | None
-    baud: int
-    json: bool
-    verbose: int
+    port: str | None = None
+    baud: int = 115200
+    json: bool = False
+    verbose: int = 0
 
     def connect(self, **kwargs):
         """A connected RigConnection on the chosen port (autodetected when none was given)."""
-        from spinrig.host.device.connection import RigConnection
-
-        return RigConnection(self.port, baud=self.baud, verbose=self.verbose, **kwargs)
+        return rig_connection(self.port, baud=self.baud, verbose=self.verbose, **kwargs)
 
 
-pass_options = click.make_pass_decorator(RigOptions)
+# ensure: a subcommand run on its own (tests, other tools) gets the defaults
+pass_options = click.make_pass_decorator(RigOptions, ensure=True)
 
 
 def _json_after_command(ctx, param, value):
     if value:
-        ctx.find_object(RigOptions).json = True
+        ctx.ensure_object(RigOptions).json = True
 
 
-# `rig spin 10 --until-ready --json` reads as naturally as `rig --json spin 10 --until-ready`
-json_option = click.option(
-    "--json",
-    "json_",
-    is_flag=True,
-    expose_value=False,
-    callback=_json_after_command,
-    help="Same as `rig --json`: one JSON value on stdout, no progress.",
-)
+def json_flag(help="Same as `rig --json`: one JSON value on stdout, no progress."):
+    """The one --json of every subcommand: it sets the group's --json, so `rig spin 10 --until-ready
+    --json` reads as naturally as `rig --json spin 10 --until-ready`; commands read `options.json`."""
+    return click.option("--json", "json_", is_flag=True, expose_value=False, callback=_json_after_command, help=help)
+
+
+json_option = json_flag()
 
 HELP = f"""spinrig: drive the spin-controlled ball launch rig.
 
@@ -156,7 +162,7 @@ Examples:
   rig predict -10                      where will the ball land (no rig needed)
 
 The port is --port, else $RIG_PORT, else the single Uno found by USB id.
-{errors.EXIT_CODES_HELP}
+{exitcodes.EXIT_CODES_HELP}
 """
 
 
@@ -200,10 +206,10 @@ def cli(ctx, port, baud, as_json, verbose, version):
         from spinrig.host.cli.versions import show_versions
 
         show_versions(ctx.obj, port_given=port is not None)
-        ctx.exit(errors.OK)
+        ctx.exit(exitcodes.OK)
     if ctx.invoked_subcommand is None:
         click.echo(ctx.get_help())
-        ctx.exit(errors.OK)
+        ctx.exit(exitcodes.OK)
 
 
 # `main(argv) -> exit code` for Python callers and the console script; still a click group for CliRunner.

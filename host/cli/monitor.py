@@ -7,6 +7,7 @@ import time
 
 import click
 
+from spinrig.host.base.units import mhz_to_hz, ms_to_s
 from spinrig.host.cli.main import json_option, pass_options
 from spinrig.host.cli.params import Seconds
 
@@ -49,8 +50,8 @@ def event_text(message):
         return f"FAULT {','.join(fault_names(f['fault']))} on {motor} (value {f['value']})"
     if message.name == "SHOT":
         return (
-            f"SHOT #{f['shot']} target {f['spin_mhz'] / 1000:+.3f} Hz  A {f['meas_a_mhz'] / 1000:+.3f} Hz  "
-            f"B {f['meas_b_mhz'] / 1000:+.3f} Hz  valve {f['valve_ms']} ms"
+            f"SHOT #{f['shot']} target {mhz_to_hz(f['spin_mhz']):+.3f} Hz  A {mhz_to_hz(f['meas_a_mhz']):+.3f} Hz  "
+            f"B {mhz_to_hz(f['meas_b_mhz']):+.3f} Hz  valve {f['valve_ms']} ms"
         )
     return f"{message.name} " + " ".join(f"{k}={v}" for k, v in f.items())
 
@@ -90,16 +91,16 @@ def monitor(options, raw, csv_path, rate, duration):
     raw_lines = queue.Queue() if raw else None
     listener = (lambda direction, line: direction == "<" and raw_lines.put(line)) if raw else None
     with options.connect(frame_listener=listener) as rig, _csv_writer(csv_path) as log:
-        restore_ms = rig.client.config_get("tel_ms") if rate else None
+        restore_ms = rig.config_get("tel_ms") if rate else None
         try:
             if rate:
-                rig.client.tel_rate(rate)
+                rig.tel_rate(rate)
             _follow(rig, options, raw_lines, log, start, duration)
         except KeyboardInterrupt:
             pass
         finally:
             if restore_ms is not None and rig.link_alive():
-                rig.client.tel_rate(restore_ms / 1000.0)
+                rig.tel_rate(ms_to_s(restore_ms))
 
 
 def _follow(rig, options, raw_lines, log, start, duration):

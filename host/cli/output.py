@@ -86,3 +86,23 @@ class Progress:
         self.done()
         self.stream.write(text + "\n")
         self.stream.flush()
+
+
+class Screen:
+    """The operator console's output: a live status line on stderr, lasting lines above it."""
+
+    def __init__(self, progress, results_to_stdout=True):
+        self.progress = progress
+        self.results_to_stdout = results_to_stdout
+
+    def live(self, text):
+        self.progress.update(text)
+
+    def say(self, text):
+        """A line that stays: on stdout (the session's record) unless stdout carries JSON."""
+        self.progress.done()
+        click.echo(text, err=not self.results_to_stdout)
+
+    def ask(self, text):
+        self.progress.done()
+        click.echo(text, err=True)

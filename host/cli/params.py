@@ -1,19 +1,21 @@
-"""click parameter types of the `rig` CLI: ports, baud rates, durations (each rejects bad input in one line)."""
+"""click parameter types of the `rig` CLI: ports, baud rates, durations (each rejects bad input in one line),
+and the command class that takes negative numbers as arguments."""
 
 import importlib
 import re
 
 import click
 
+_NEGATIVE_NUMBER = re.compile(r"^-(\d+\.?\d*|\.\d+)([eE][-+]?\d+)?$")
 STANDARD_BAUDS = (9600, 19200, 38400, 57600, 115200, 230400, 250000, 500000, 1000000)
 
 
 def _known_url_schemes():
     import serial
 
-    from spinrig.host.device.connection import register_url_handlers
+    from spinrig.host.emulator.harness import register
 
-    register_url_handlers()
+    register()  # emu://
     return serial.protocol_handler_packages
 
 
@@ -112,3 +114,32 @@ class DutyList(click.ParamType):
 
 PORT = PortType()
 BAUD = BaudType()
+
+
+class SignedArgsCommand(click.Command):
+    """A command whose positional arguments may be negative numbers: `rig predict -10`.
+
+    click would read "-10" as the short options -1 -0; such tokens are moved behind "--" with
+    the other positionals (values of options, like `--from -16`, stay where they are).
+    """
+
+    def parse_args(self, ctx, args):
+        takes_value = {
+            name
+            for p in self.get_params(ctx)
+            if isinstance(p, click.Option) and not p.is_flag and not p.count
+            for name in p.opts
+        }
+        options, positional = [], []
+        tokens = iter(args)
+        for token in tokens:
+            if token == "--":
+                positional.extend(tokens)
+            elif _NEGATIVE_NUMBER.match(token) or not token.startswith("-") or token == "-":
+                positional.append(token)
+            else:
+                options.append(token)
+                value = next(tokens, None) if token in takes_value else None
+                if value is not None:
+                    options.append(value)
+        return super().parse_args(ctx, options + (["--", *positional] if positional else []))

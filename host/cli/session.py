@@ -1,20 +1,20 @@
 """`rig session`, `rig report`, `rig calibrate`, `rig measure`: plan, shoot, log, report, calibrate."""
 
-import contextlib
 from pathlib import Path
 
 import click
 
-import spinrig.host.base.errors as errors
 import spinrig.host.experiment.campaign as campaign
 import spinrig.host.experiment.measure as measurement
-from spinrig.host.cli.main import pass_options
+from spinrig.host.cli.exitcodes import simulation_errors
+from spinrig.host.cli.main import json_flag, pass_options
 from spinrig.host.cli.output import emit_json, plural, table
 from spinrig.host.cli.params import Seconds
-from spinrig.host.cli.sim_options import ASSIGNMENT, PROFILE, SimOptions, model_options
+from spinrig.host.cli.sim_options import ASSIGNMENT, PROFILE, model_options
 from spinrig.host.experiment.shotlog import ShotLog
-from spinrig.sim.aero import AERO
+from spinrig.sim.aero import AERO, DEFAULT_AERO
 from spinrig.sim.fitting import RIG_FIT
+from spinrig.sim.options import SimOptions
 from spinrig.sim.profiles import MODELS
 
 db_option = click.option(
@@ -24,7 +24,7 @@ db_option = click.option(
     show_envvar=True,
     help="Shot log file (default: $XDG_DATA_HOME/spinrig/shots.sqlite3).",
 )
-json_option = click.option("--json", "as_json", is_flag=True, help="One JSON value on stdout (as `rig --json`).")
+json_option = json_flag("One JSON value on stdout (as `rig --json`).")
 
 
 class SessionName(click.ParamType):
@@ -98,26 +98,6 @@ class ParameterList(click.ParamType):
 
 
 SESSION = SessionName()
-
-
-@contextlib.contextmanager
-def simulation_errors():
-    """The simulation's refusals (a fit the data cannot determine, a ball that never lands, a
-    profile that cannot be saved, no matplotlib) as one line with exit code 2."""
-    from spinrig.sim import FitError, ProfileError
-    from spinrig.sim.plots import PlottingUnavailable
-
-    where = click.get_current_context().command_path
-    try:
-        yield
-    except (FitError, ProfileError, PlottingUnavailable) as exc:
-        raise errors.BadInput(f"{where}: {exc}") from None
-    except ValueError as exc:
-        raise errors.BadInput(f"{where}: simulation: {exc}") from None
-
-
-def _json(options, as_json):
-    return as_json or (options is not None and options.json)
 
 
 # ------------------------------------------------------------------------------ session group
@@ -235,8 +215,7 @@ def session_run(options, name, sim_options, keep_spinning, timeout, fps, ruler_m
       rig session run sweep --keep-spinning --profile physics
       rig session run sweep --include-skipped
     """
-    from spinrig.host.cli.output import Progress
-    from spinrig.host.device.console import Screen
+    from spinrig.host.cli.output import Progress, Screen
     from spinrig.host.device.keys import KeyReader
     from spinrig.host.experiment.run import CampaignRun, OperatorInput, RunSettings
 
@@ -261,7 +240,7 @@ def session_run(options, name, sim_options, keep_spinning, timeout, fps, ruler_m
         else:
             screen.say(
                 f"session {name}: {p.n_done} of {p.n_planned} measured, {len(p.open_slots(include_skipped))} "
-                f"to go · model {sim_options.resolved_model()} · profile {sim_options.profile} · log {log.path}"
+                f"to go · {sim_options.heading()} · log {log.path}"
             )
             with campaign.run_lock(log.path, name), KeyReader() as keys, options.connect() as rig:
                 summary = CampaignRun(log, s, rig, OperatorInput(keys), screen, progress, settings).run()
@@ -273,7 +252,7 @@ def session_run(options, name, sim_options, keep_spinning, timeout, fps, ruler_m
 @json_option
 @db_option
 @pass_options
-def session_list(options, as_json, db):
+def session_list(options, db):
     """Every session in the shot log with its progress.
 
     \b
@@ -304,7 +283,7 @@ def session_list(options, as_json, db):
     except NoShotLog as exc:
         if exc.given:  # a --db that names no file: a typo, not an empty log
             raise
-    if _json(options, as_json):
+    if options.json:
         emit_json(rows)
     elif not rows:
         click.echo("no sessions yet: `rig session new NAME --spins ...` or `rig session import --essay essay`")
@@ -333,7 +312,7 @@ def session_list(options, as_json, db):
 @json_option
 @db_option
 @pass_options
-def session_show(options, name, as_json, db):
+def session_show(options, name, db):
     """A session's plan and every shot recorded for it (redone and skipped ones too).
 
     \b
@@ -346,7 +325,7 @@ def session_show(options, name, as_json, db):
     with ShotLog(db, create=False) as log:
         s = log.session(name)
         p = campaign.progress(log, s)
-        if _json(options, as_json):
+        if options.json:
             doc = session_document(log, s)
             doc["progress"] = {
                 "planned": p.n_planned,
@@ -370,7 +349,7 @@ def session_show(options, name, as_json, db):
 @json_option
 @db_option
 @pass_options
-def session_export(options, name, csv_file, as_json, db):
+def session_export(options, name, csv_file, db):
     """Write a session out: --json (everything, re-importable) or --csv FILE (one row per shot).
 
     Without either option the CSV goes to stdout.
@@ -382,11 +361,11 @@ def session_export(options, name, csv_file, as_json, db):
     """
     from spinrig.host.experiment.session_files import session_document, shots_csv
 
-    if csv_file is not None and _json(options, as_json):
+    if csv_file is not None and options.json:
         raise click.UsageError("choose one of --csv FILE and --json")
     with ShotLog(db, create=False) as log:
         s = log.session(name)
-        if _json(options, as_json):
+        if options.json:
             emit_json(session_document(log, s))
             return
         text = shots_csv(log, s)
@@ -551,7 +530,7 @@ def measure_distance(options, pixels, ruler_pixels, ruler_m):
 )
 @db_option
 @pass_options
-def report(options, name, sim_options, compare, as_csv, as_json, plot, db):
+def report(options, name, sim_options, compare, as_csv, plot, db):
     """Per setting: mean spin and distance, (max-min)/2 and standard deviation, model, residual.
 
     The model is evaluated at each setting's mean measured spin (as Graph 4 plots the points
@@ -567,7 +546,7 @@ def report(options, name, sim_options, compare, as_csv, as_json, plot, db):
     """
     import spinrig.host.experiment.report as rep
 
-    if as_csv and _json(options, as_json):
+    if as_csv and options.json:
         raise click.UsageError("choose one of --csv and --json")
     with ShotLog(db, create=False) as log:
         s = log.session(name)
@@ -584,14 +563,14 @@ def report(options, name, sim_options, compare, as_csv, as_json, plot, db):
                 )
             ]
             rep.plot_graph4(plot, s, rows, shots, curves)
-    if _json(options, as_json):
+    if options.json:
         emit_json(rep.as_records(rows))
     elif as_csv:
         click.echo(rep.as_csv(rows), nl=False)
     else:
         click.echo(rep.as_text(s, rows, sim_options, len(shots), per_shot))
     if plot:
-        click.echo(f"plot: {plot}", err=as_csv or _json(options, as_json))
+        click.echo(f"plot: {plot}", err=as_csv or options.json)
 
 
 @click.command("calibrate")
@@ -613,7 +592,7 @@ def report(options, name, sim_options, compare, as_csv, as_json, plot, db):
     help="Bounce law the parameters are fitted for.",
 )
 @click.option(
-    "--aero", type=click.Choice(tuple(AERO)), default="stepanek", show_default=True, help="Drag/lift coefficient set."
+    "--aero", type=click.Choice(tuple(AERO)), default=DEFAULT_AERO, show_default=True, help="Drag/lift coefficient set."
 )
 @click.option(
     "--base-profile",
@@ -635,7 +614,7 @@ def report(options, name, sim_options, compare, as_csv, as_json, plot, db):
 @json_option
 @db_option
 @pass_options
-def calibrate(options, name, fit_names, model, aero, base_profile, assignments, save_profile, description, as_json, db):
+def calibrate(options, name, fit_names, model, aero, base_profile, assignments, save_profile, description, db):
     """Least-squares fit of simulation parameters to a session's shots, each at its measured spin.
 
     Reports values with standard errors, their correlations, the RMS and the leave-one-setting-out
@@ -674,12 +653,12 @@ def calibrate(options, name, fit_names, model, aero, base_profile, assignments, 
     if save_profile:
         with simulation_errors():
             saved = cal.save_profile(save_profile, s, result, description)
-    if _json(options, as_json):
+    if options.json:
         emit_json({**cal.as_record(s, result), "saved_profile": str(saved) if saved else None})
         return
     click.echo(cal.as_text(s, result))
     if saved:
-        hint = "" if aero == "stepanek" else f" --aero {aero}"
+        hint = "" if aero == DEFAULT_AERO else f" --aero {aero}"
         verb = "replaced the earlier" if replacing else "saved"
         click.echo(
             f"\n{verb} profile {save_profile} in {saved}: use it with --profile {save_profile}{hint} "

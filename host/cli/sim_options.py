@@ -1,8 +1,8 @@
-"""The simulation's shared click options: --model/--aero/--profile/--set, the SpinHz type, negative args.
+"""The simulation's shared click options: --model/--aero/--profile/--set, and the spin and distance types.
 
-    @click.command(cls=SignedArgsCommand)        # lets `rig spin -10` take -10 as an argument
+    @click.command(cls=SignedArgsCommand)        # params.py: lets `rig spin -10` take -10 as an argument
     @click.argument("spin", type=SPIN_HZ)
-    @model_options                               # the command gets sim_options: SimOptions
+    @model_options                               # the command gets sim_options: spinrig.sim SimOptions
     def spin(spin, sim_options):
         sim.predict(spin, **sim_options.kwargs())
 
@@ -11,16 +11,14 @@ Every bad value becomes click.BadParameter: one line, exit 2.
 
 import functools
 import math
-import re
-from dataclasses import dataclass, field
 
 import click
 
+from spinrig.host.device.replies import SPIN_LIMIT_HZ
 from spinrig.sim import params as P
-from spinrig.sim.aero import AERO
+from spinrig.sim.aero import AERO, DEFAULT_AERO
+from spinrig.sim.options import SimOptions
 from spinrig.sim.profiles import DEFAULT_PROFILE, MODELS, ProfileError, list_profiles, load_profile
-
-_NEGATIVE_NUMBER = re.compile(r"^-(\d+\.?\d*|\.\d+)([eE][-+]?\d+)?$")
 
 
 def _number(text):
@@ -35,7 +33,7 @@ class SpinHz(click.ParamType):
 
     name = "HZ"
 
-    def __init__(self, limit=P.SPIN_LIMIT_HZ):
+    def __init__(self, limit=SPIN_LIMIT_HZ):
         self.limit = limit
 
     def convert(self, value, param, ctx):
@@ -118,23 +116,6 @@ ASSIGNMENT = Assignment()
 PROFILE = ProfileName()
 
 
-@dataclass(frozen=True)
-class SimOptions:
-    """What the user chose with --model/--aero/--profile/--set."""
-
-    model: str | None = None
-    aero: str = "stepanek"
-    profile: str = DEFAULT_PROFILE
-    params: dict = field(default_factory=dict)
-
-    def kwargs(self):
-        """Keyword arguments for sim.predict / predict_many / uncertainty / aim."""
-        return {"model": self.model, "aero": self.aero, "profile": self.profile, **self.params}
-
-    def resolved_model(self):
-        return self.model or load_profile(self.profile).model or "slide"
-
-
 def model_options(command):
     """Add --model, --aero, --profile, --set NAME=VALUE; the command receives `sim_options`."""
 
@@ -148,7 +129,7 @@ def model_options(command):
     @click.option(
         "--aero",
         type=click.Choice(tuple(AERO)),
-        default="stepanek",
+        default=DEFAULT_AERO,
         envvar="RIG_AERO",
         show_default=True,
         show_envvar=True,
@@ -177,32 +158,3 @@ def model_options(command):
         return command(*args, sim_options=options, **kwargs)
 
     return wrapper
-
-
-class SignedArgsCommand(click.Command):
-    """A command whose positional arguments may be negative numbers: `rig predict -10`.
-
-    click would read "-10" as the short options -1 -0; such tokens are moved behind "--" with
-    the other positionals (values of options, like `--from -16`, stay where they are).
-    """
-
-    def parse_args(self, ctx, args):
-        takes_value = {
-            name
-            for p in self.get_params(ctx)
-            if isinstance(p, click.Option) and not p.is_flag and not p.count
-            for name in p.opts
-        }
-        options, positional = [], []
-        tokens = iter(args)
-        for token in tokens:
-            if token == "--":
-                positional.extend(tokens)
-            elif _NEGATIVE_NUMBER.match(token) or not token.startswith("-") or token == "-":
-                positional.append(token)
-            else:
-                options.append(token)
-                value = next(tokens, None) if token in takes_value else None
-                if value is not None:
-                    options.append(value)
-        return super().parse_args(ctx, options + (["--", *positional] if positional else []))

@@ -1,6 +1,5 @@
-"""`rig predict`, `rig table`, `rig aim`: the simulation on the command line (registered by host/cli.py)."""
+"""`rig predict`, `rig table`, `rig aim`: the simulation on the command line (registered by host/cli/main.py)."""
 
-import contextlib
 import csv
 import io
 import json
@@ -8,7 +7,12 @@ import textwrap
 
 import click
 
-from spinrig.host.cli.sim_options import DISTANCE_M, SPIN_HZ, SignedArgsCommand, model_options
+from spinrig.host.cli.exitcodes import simulation_errors
+from spinrig.host.cli.main import json_flag, pass_options
+from spinrig.host.cli.params import SignedArgsCommand
+from spinrig.host.cli.sim_options import DISTANCE_M, SPIN_HZ, model_options
+from spinrig.host.device.replies import SPIN_LIMIT_HZ
+from spinrig.sim.aero import DEFAULT_AERO
 from spinrig.sim.params import sense
 from spinrig.sim.profiles import MODELS, load_profile
 
@@ -22,31 +26,6 @@ HEADINGS = {
     "ci95_high_m": "95 % to",
 }
 PLOT_STEP_HZ = 0.25
-
-
-def _wants_json(ctx, as_json):
-    """--json on the command, or the `rig` group's --json / RIG_JSON."""
-    return as_json or bool(getattr(ctx.find_root().obj, "json", False))
-
-
-@contextlib.contextmanager
-def _simulation_errors():
-    """The simulation's ValueErrors (a ball that never lands, ...) as one-line usage errors."""
-    from spinrig.sim.plots import PlottingUnavailable
-
-    try:
-        yield
-    except PlottingUnavailable as exc:
-        raise click.ClickException(str(exc)) from None
-    except ValueError as exc:
-        raise click.UsageError(str(exc)) from None
-
-
-def _heading(sim_options):
-    model = sim_options.resolved_model()
-    if model == "essay":
-        return "model essay (the essay's program and constants; profile and aero do not apply)"
-    return f"model {model} · aero {sim_options.aero} · profile {sim_options.profile}"
 
 
 def _spread_text(u):
@@ -70,15 +49,15 @@ def _spread_text(u):
     "-n", "--samples", type=click.IntRange(10, 100_000), default=1000, show_default=True, help="Monte Carlo samples."
 )
 @click.option("--seed", type=int, help="Monte Carlo seed (repeatable results).")
-@click.option("--json", "as_json", is_flag=True, help="Print one JSON object.")
+@json_flag("Print one JSON object.")
 @click.option(
     "--plot",
     type=click.Path(dir_okay=False, writable=True),
     metavar="FILE.png",
     help="Also draw the flight into a PNG.",
 )
-@click.pass_context
-def predict(ctx, spin, sim_options, method, samples, seed, as_json, plot):
+@pass_options
+def predict(options, spin, sim_options, method, samples, seed, plot):
     """Predict where the ball lands at its second bounce, launched with spin HZ (−16..16, negative = backspin).
 
     \b
@@ -89,14 +68,14 @@ def predict(ctx, spin, sim_options, method, samples, seed, as_json, plot):
     """
     from spinrig import sim
 
-    with _simulation_errors():
+    with simulation_errors():
         result = sim.predict(spin, trajectory=True, **sim_options.kwargs())
         spread = sim.uncertainty(spin, method=method, n=samples, seed=seed, **sim_options.kwargs()) if method else None
         if plot:
             from spinrig.sim.plots import plot_trajectory
 
             plot_trajectory(result, plot, spread=spread)
-    if _wants_json(ctx, as_json):
+    if options.json:
         doc = result.to_dict()
         if spread is not None:
             doc["uncertainty"] = spread.to_dict()
@@ -105,7 +84,7 @@ def predict(ctx, spin, sim_options, method, samples, seed, as_json, plot):
     from spinrig.sim.picture import render_trajectory
 
     v = result.bounce_velocity
-    click.echo(f"{spin:+g} Hz {sense(spin)} · {_heading(sim_options)}")
+    click.echo(sim_options.spin_heading(spin))
     rows = (
         ("2nd bounce at", f"{result.distance_m:.3f} m{_spread_text(spread)}"),
         (
@@ -134,7 +113,7 @@ def _model_check(sim_options):
     prov = profile.provenance
     if "loo_rms_m" not in prov:
         return f"profile {profile.name} records no fit to measurements: `rig table --measured` compares it"
-    if (profile.model or "slide") != sim_options.resolved_model() or prov.get("aero", "stepanek") != sim_options.aero:
+    if (profile.model or "slide") != sim_options.resolved_model() or prov.get("aero", DEFAULT_AERO) != sim_options.aero:
         return None
     data = prov.get("source") or (f"session {prov['session']}" if "session" in prov else "its data")
     data = data.split(",")[0]
@@ -167,8 +146,8 @@ def _emit(rows, flat, as_json, as_csv, text):
 
 
 @click.command(cls=SignedArgsCommand)
-@click.option("--from", "start", type=SPIN_HZ, default=-16.0, show_default=True, help="First spin (Hz).")
-@click.option("--to", "stop", type=SPIN_HZ, default=16.0, show_default=True, help="Last spin (Hz).")
+@click.option("--from", "start", type=SPIN_HZ, default=-SPIN_LIMIT_HZ, show_default=True, help="First spin (Hz).")
+@click.option("--to", "stop", type=SPIN_HZ, default=SPIN_LIMIT_HZ, show_default=True, help="Last spin (Hz).")
 @click.option("--step", type=click.FloatRange(min=0.01), default=2.0, show_default=True, help="Spin step (Hz).")
 @model_options
 @click.option(
@@ -178,15 +157,15 @@ def _emit(rows, flat, as_json, as_csv, text):
 )
 @click.option("--uncertainty", "method", type=UNCERTAINTY, help="Add min/max (minmax) or sd/95 % (mc) columns.")
 @click.option("--csv", "as_csv", is_flag=True, help="Print CSV.")
-@click.option("--json", "as_json", is_flag=True, help="Print one JSON list.")
+@json_flag("Print one JSON list.")
 @click.option(
     "--plot",
     type=click.Path(dir_okay=False, writable=True),
     metavar="FILE.png",
     help="Draw distance vs spin (with --measured: the essay's Graph 4 with every model).",
 )
-@click.pass_context
-def table(ctx, start, stop, step, sim_options, measured, method, as_csv, as_json, plot):
+@pass_options
+def table(options, start, stop, step, sim_options, measured, method, as_csv, plot):
     """Distance to the second bounce for a range of spins (the essay's Table 1), or beside Table 4.
 
     \b
@@ -195,10 +174,10 @@ def table(ctx, start, stop, step, sim_options, measured, method, as_csv, as_json
       rig table --measured --plot graph4.png  every model against the measurements
       rig table --from -12 --to 12 --step 1 --uncertainty minmax --csv
     """
+    as_json = options.json
     if as_csv and as_json:
         raise click.BadParameter("choose one of --csv and --json", param_hint="'--csv'")
-    as_json = _wants_json(ctx, as_json)
-    with _simulation_errors():
+    with simulation_errors():
         if measured:
             rows, flat, text = _measured_rows(sim_options)
         else:
@@ -232,7 +211,7 @@ def _model_rows(spins, sim_options, method):
         head = f"{'spin (Hz)':>10} {'distance (m)':>13} {'1st bounce (m)':>15}" + "".join(
             f"{HEADINGS[k]:>12}" for k in extra
         )
-        lines = [_heading(sim_options), head]
+        lines = [sim_options.heading(), head]
         for row in rows:
             lines.append(
                 f"{row['spin_hz']:>10.2f} {row['distance_m']:>13.3f} {row['first_bounce_m']:>15.3f}"
@@ -381,9 +360,9 @@ def _plot_table(path, start, stop, sim_options, measured, band=None):
 @click.command(cls=SignedArgsCommand)
 @click.argument("distance", metavar="DISTANCE_M", type=DISTANCE_M)
 @model_options
-@click.option("--json", "as_json", is_flag=True, help="Print one JSON object.")
-@click.pass_context
-def aim(ctx, distance, sim_options, as_json):
+@json_flag("Print one JSON object.")
+@pass_options
+def aim(options, distance, sim_options):
     """The spins (−16..16 Hz) that land the second bounce DISTANCE_M metres from the launch point.
 
     Every solution is listed when several spins land there; a distance no spin reaches is an
@@ -397,12 +376,12 @@ def aim(ctx, distance, sim_options, as_json):
     """
     from spinrig import sim
 
-    with _simulation_errors():
+    with simulation_errors():
         try:
-            spins = sim.aim(distance, **sim_options.kwargs())
+            spins = sim.aim(distance, limit_hz=SPIN_LIMIT_HZ, **sim_options.kwargs())
         except sim.Unreachable as exc:
-            raise click.BadParameter(f"{exc} ({_heading(sim_options)})", param_hint="'DISTANCE_M'") from None
-    if _wants_json(ctx, as_json):
+            raise click.BadParameter(f"{exc} ({sim_options.heading()})", param_hint="'DISTANCE_M'") from None
+    if options.json:
         click.echo(
             json.dumps(
                 {
@@ -415,6 +394,6 @@ def aim(ctx, distance, sim_options, as_json):
             )
         )
         return
-    click.echo(f"{distance:.3f} m · {_heading(sim_options)}")
+    click.echo(f"{distance:.3f} m · {sim_options.heading()}")
     for spin in spins:
         click.echo(f"  spin {spin:+7.2f} Hz ({sense(spin)})")

@@ -8,8 +8,8 @@ import spinrig.host.experiment.forecast as fc
 from spinrig.host.base.errors import BadInput, NotReadyInTime
 from spinrig.host.cli.main import json_option, pass_options
 from spinrig.host.cli.output import Progress, emit_json
-from spinrig.host.cli.params import Seconds
-from spinrig.host.cli.sim_options import SPIN_HZ, SignedArgsCommand, model_options
+from spinrig.host.cli.params import Seconds, SignedArgsCommand
+from spinrig.host.cli.sim_options import SPIN_HZ, model_options
 from spinrig.host.device.spinning import OPEN_LOOP_NOTE, latched_problem, mean_spin_hz, spin_up, stopped_by_itself
 
 BAR_WIDTH = 12
@@ -96,10 +96,10 @@ class SpinRun:
     def hold(self, seconds):
         """Keep the motors at speed for `seconds` (the keepalive holds the lease); stop on a fault."""
         deadline = time.monotonic() + seconds
-        status = self.rig.client.status()
+        status = self.rig.status()
         while (remaining := deadline - time.monotonic()) > 0:
             self.rig.check_link()
-            status = self.rig.events.next_reading(status, timeout=min(0.2, remaining), client=self.rig.client)
+            status = self.rig.events.next_reading(status, timeout=min(0.2, remaining))
             problem = latched_problem(status) or stopped_by_itself(status, self.rig.events.last_reason)
             if problem:
                 raise problem
@@ -149,7 +149,7 @@ def spin(options, hz, sim_options, until_ready, timeout, hold):
         raise BadInput("--hold needs --until-ready (the console keeps spinning until you quit)")
     before = fc.forecast(hz, sim_options)
     if not options.json:
-        click.echo(fc.heading(hz, sim_options))
+        click.echo(sim_options.spin_heading(hz))
         click.echo(f"predicted: {before.line()}")
         click.echo(fc.picture(before.prediction))
     with options.connect() as rig:
@@ -171,7 +171,8 @@ def spin(options, hz, sim_options, until_ready, timeout, hold):
 
 
 def _console(rig, run):
-    from spinrig.host.device.console import OperatorConsole, Screen
+    from spinrig.host.cli.output import Screen
+    from spinrig.host.device.console import OperatorConsole
     from spinrig.host.device.keys import KeyReader
 
     def respin():

@@ -7,6 +7,7 @@ import click
 
 import spinrig.host.device.tuning as tuning
 from spinrig.host.base.errors import BadInput, DeviceFault
+from spinrig.host.base.units import mhz_to_hz, ms_to_s
 from spinrig.host.cli.main import json_option, pass_options
 from spinrig.host.cli.output import Progress, emit_json, table
 from spinrig.host.cli.params import DutyList, Seconds
@@ -46,14 +47,14 @@ class Recorder:
             if message is None:
                 continue
             if message.name == "FAULT":
-                raise latched_problem(self.rig.client.status()) or DeviceFault("the rig reported a fault")
+                raise latched_problem(self.rig.status()) or DeviceFault("the rig reported a fault")
             if message.name == "TEL":
                 f = message.fields
                 samples.append(
                     Sample(
                         time.monotonic(),
                         (f["duty_a_pm"], f["duty_b_pm"]),
-                        (f["meas_a_mhz"] / 1000.0, f["meas_b_mhz"] / 1000.0),
+                        (mhz_to_hz(f["meas_a_mhz"]), mhz_to_hz(f["meas_b_mhz"])),
                     )
                 )
                 if progress:
@@ -80,7 +81,7 @@ class Tuner:
     def __init__(self, rig, levels, settle_s, progress):
         self.rig, self.levels, self.settle_s, self.progress = rig, levels, settle_s, progress
         self.recorder = Recorder(rig)
-        self.max_hz = rig.client.config_get("max_mhz") / 1000.0 * SPEED_MARGIN
+        self.max_hz = mhz_to_hz(rig.config_get("max_mhz")) * SPEED_MARGIN
 
     def drive(self, duty):
         for index in range(len(MOTORS)):
@@ -179,7 +180,7 @@ def wait_motors_off(rig, timeout_s=5.0):
     """After STOP the duty ramps down through the slew limit; config writes need it at zero."""
     deadline = time.monotonic() + timeout_s
     while time.monotonic() < deadline:
-        status = rig.client.status()
+        status = rig.status()
         if status.state == "IDLE" and status.duty_pm == (0, 0):
             return
         time.sleep(0.05)
@@ -267,20 +268,20 @@ def tune(options, levels, settle, closed_loop_tau, yes, no_save):
     with options.connect() as rig:
         if not rig.hello.encoders:
             raise BadInput("rig tune needs encoders (enc_ppr is 0): fit them and `rig config set enc_ppr 20`")
-        problem = latched_problem(rig.client.status())
+        problem = latched_problem(rig.status())
         if problem:
             raise problem
-        tel_ms = rig.client.config_get("tel_ms")
-        current = rig.client.config_list()
+        tel_ms = rig.config_get("tel_ms")
+        current = rig.config_list()
         weight_pm = current.get("sp_weight_pm", 1000)  # a firmware without setpoint weighting: b = 1
-        rig.client.tel_rate(TUNE_TEL_S)
+        rig.tel_rate(TUNE_TEL_S)
         try:
             tuner = Tuner(rig, levels, settle, progress)
             runs = [tuner.run_direction(name, sign) for name, sign in DIRECTIONS]
         finally:
             if rig.link_alive():
                 rig.stop()
-                rig.client.tel_rate(tel_ms / 1000.0)
+                rig.tel_rate(ms_to_s(tel_ms))
         wait_motors_off(rig)
         progress.done()
         try:
@@ -303,9 +304,9 @@ def tune(options, levels, settle, closed_loop_tau, yes, no_save):
         )
         if write:
             for name, value in values.items():
-                rig.client.config_set(name, value)
+                rig.config_set(name, value)
             if not no_save:
-                rig.client.config_save()
+                rig.config_save()
     if options.json:
         emit_json(
             {

@@ -9,7 +9,7 @@ idempotent per seq + CRC), a NAK BAD_CRC/BAD_FRAME/FRAME_TOO_LONG resent too.
     with Client(serial.serial_for_url(url, baudrate=115200, timeout=0.05)) as rig:
         rig.connect()                  # waits through the Uno's auto-reset, checks versions
         rig.start_keepalive()
-        with rig.session():            # STOP on the way out if this block moved the motors
+        with motion_guard(rig):        # device/motion.py: STOP on the way out if the motors still move
             rig.spin(-10.0)
 """
 
@@ -24,49 +24,26 @@ import time
 import warnings
 
 from spinrig import protocol as P
-from spinrig.host.device.replies import MHZ_PER_HZ, MS_PER_S, Cleared, Hello, Shot, Spin, Status, hz_to_mhz
+from spinrig.host.base.errors import (
+    DeviceError,
+    DeviceTimeout,
+    LinkError,
+    NakError,
+    ProtocolMismatch,
+    UnsupportedRequest,
+)
+from spinrig.host.base.units import hz_to_mhz, mhz_to_hz, ms_to_s, s_to_ms
+from spinrig.host.device.motion import MotionTracker
+from spinrig.host.device.replies import Cleared, FireReply, Hello, Spin, Status
 
 log = logging.getLogger(__name__)
 
 RETRANSMIT_ERRORS = frozenset({"BAD_CRC", "BAD_FRAME", "FRAME_TOO_LONG"})  # it never arrived intact
-MOTION_REQUESTS = frozenset({"SPIN", "MOTOR", "ARM", "FIRE"})
 DEFAULT_LEASE_MS = 1000
 KEEPALIVE_FRACTION = 0.3  # ping every 30 % of the lease: two pings may be lost in a row
 BOOT_WAIT_S = 2.5  # optiboot runs 0.5-2 s after the DTR reset, then BOOT arrives
 HELLO_RETRY_S = 0.3
 SAVE_TIMEOUT_S = 1.0
-
-
-class DeviceError(Exception):
-    """Anything the device did (or failed to do) that ends a request."""
-
-
-class NakError(DeviceError):
-    """The device refused a request; name/code/description come from the spec's error table."""
-
-    def __init__(self, name: str, code: int = 0, description: str = "", request: str | None = None):
-        super().__init__(name, code, description, request)
-        self.name, self.code, self.description, self.request = name, code, description, request
-
-    def __str__(self) -> str:
-        head = f"{self.request} refused" if self.request else "refused"
-        return f"{head}: {self.name} ({self.code}): {self.description}".rstrip(": ")
-
-
-class DeviceTimeout(DeviceError):
-    """No reply within the timeout, retransmits included."""
-
-
-class LinkError(DeviceError):
-    """The port failed (cable pulled, emulator gone): nothing more can be sent or received."""
-
-
-class ProtocolMismatch(DeviceError):
-    """The firmware speaks another protocol major version; str() says what to do."""
-
-
-class UnsupportedRequest(DeviceError):
-    """The request is newer than the protocol minor the firmware speaks: refused before sending."""
 
 
 class ProtocolVersionWarning(UserWarning):
@@ -106,7 +83,7 @@ class Client:
         self._keepalive: threading.Thread | None = None
         self._keepalive_stop = threading.Event()
         self.keepalive_period: float | None = None
-        self._motion = 0  # motion requests inside session() blocks
+        self.motion = MotionTracker()  # whether a STOP is owed (motion.py)
         self._reader = threading.Thread(target=self._read_loop, name="spinrig-client-reader", daemon=True)
         self._reader.start()
 
@@ -117,7 +94,7 @@ class Client:
 
     def __exit__(self, exc_type, exc, tb):
         if exc_type is not None:
-            self._stop_best_effort()
+            self.motion.release(self)
         self.close()
         return False
 
@@ -131,25 +108,6 @@ class Client:
                 cancel()
         if self._reader is not threading.current_thread():
             self._reader.join(timeout=2)
-
-    @contextlib.contextmanager
-    def session(self):
-        """A guard: if the block moved the motors (SPIN/MOTOR/ARM/FIRE), STOP is sent on every exit."""
-        outer = self._motion
-        self._motion = 0
-        try:
-            yield self
-        finally:
-            moved, self._motion = self._motion, outer + self._motion
-            if moved:
-                self._stop_best_effort()
-
-    def _stop_best_effort(self):
-        if self.link_error is None:
-            try:
-                self.request("STOP", timeout=0.3, retries=1)
-            except Exception as exc:  # the firmware's lease stops the motors when the link is gone
-                log.warning("STOP on the way out failed: %s", exc)
 
     # ---------------------------------------------------------------- requests
 
@@ -183,8 +141,7 @@ class Client:
             self._raise_if_link_down()
             pending.arrived.clear()
             pending.reply = None
-            if pending.name in MOTION_REQUESTS:
-                self._motion += 1  # counted when sent: a lost ACK may still have started the motors
+            self.motion.sent(pending.name)  # when sent: a lost ACK may still have started the motors
             self._write(frame)
             pending.arrived.wait(timeout)
             self._raise_if_link_down()
@@ -192,6 +149,7 @@ class Client:
             if reply is None:
                 continue
             if reply.kind == "ack":
+                self.motion.acknowledged(pending.name)
                 return reply
             error = reply.error
             if error.name in RETRANSMIT_ERRORS and attempt < retries:
@@ -387,7 +345,7 @@ class Client:
             except DeviceError as exc:
                 log.info("lease_ms unreadable (%s): assuming %d ms", exc, DEFAULT_LEASE_MS)
                 lease_ms = DEFAULT_LEASE_MS
-            period = KEEPALIVE_FRACTION * lease_ms / MS_PER_S
+            period = KEEPALIVE_FRACTION * ms_to_s(lease_ms)
         self.keepalive_period = period
         self._keepalive_stop.clear()
         self._keepalive = threading.Thread(
@@ -423,12 +381,12 @@ class Client:
 
     def ping(self) -> float:
         """The device's uptime in s (modulo 2^31 ms)."""
-        return self.request("PING")["uptime_ms"] / MS_PER_S
+        return ms_to_s(self.request("PING")["uptime_ms"])
 
     def spin(self, hz: float) -> Spin:
         """Ball spin target in Hz (negative = backspin); sent in mHz."""
         reply = self.request("SPIN", spin_mhz=hz_to_mhz(hz))
-        return Spin(reply["spin_mhz"] / MHZ_PER_HZ, P.state_name(reply["state"]))
+        return Spin(mhz_to_hz(reply["spin_mhz"]), P.state_name(reply["state"]))
 
     def motor(self, motor: int | str, duty_pm: int) -> dict:
         """Raw duty (permille, signed) for motor 0/"A" or 1/"B" (diagnostics; enters MANUAL)."""
@@ -448,11 +406,11 @@ class Client:
 
     def arm(self) -> float:
         """Arm the launcher; returns the window in s during which FIRE is accepted."""
-        return self.request("ARM")["window_ms"] / MS_PER_S
+        return ms_to_s(self.request("ARM")["window_ms"])
 
-    def fire(self) -> Shot:
+    def fire(self) -> FireReply:
         reply = self.request("FIRE")
-        return Shot(reply["shot"], reply["valve_ms"] / MS_PER_S)
+        return FireReply(reply["shot"], ms_to_s(reply["valve_ms"]))
 
     def config_get(self, key: str | int) -> int:
         """A config value in the key's unit (see P.config_key(key).unit)."""
@@ -485,7 +443,7 @@ class Client:
 
     def tel_rate(self, period_s: float) -> float:
         """Telemetry period in s (0 = off); returns the period in force."""
-        return self.request("TEL_RATE", period_ms=int(round(period_s * MS_PER_S)))["period_ms"] / MS_PER_S
+        return ms_to_s(self.request("TEL_RATE", period_ms=s_to_ms(period_s))["period_ms"])
 
     def counters(self) -> dict[str, int]:
         """The device's link and loop health counters."""

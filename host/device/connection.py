@@ -15,26 +15,22 @@ import warnings
 
 import spinrig.host.base.errors as errors
 import spinrig.host.device.ports as ports
+from spinrig.host.device.client import Client, ProtocolVersionWarning
+from spinrig.host.device.events import EventFeed
+from spinrig.host.device.motion import STOP_TIMEOUT_S
 from spinrig.host.device.tap import PortTap, stderr_frame_printer
 
-STOP_TIMEOUT_S = 0.5
 HELLO_TIMEOUT_S = 6.0  # the Uno's bootloader runs 0.5-2 s after the port opens
 
 
-def register_url_handlers():
-    """Make pyserial know `emu://` (the emulated rig), once; a no-op if the emulator is absent."""
-    try:
-        from spinrig.host.emulator.harness import register
-    except ImportError:
-        return
-    register()
-
-
 def open_serial(url, baud):
-    """The pyserial port for a device path or URL; one-line errors with the right exit code."""
+    """The pyserial port for a device path or URL; one-line errors naming the fix.
+
+    URL schemes beyond pyserial's own (`emu://`) must be registered with pyserial first: the
+    command line does it (spinrig.host.emulator.harness.register) before it connects.
+    """
     import serial
 
-    register_url_handlers()
     try:
         return serial.serial_for_url(url, baudrate=baud, timeout=0.05, write_timeout=1.0)
     except ValueError as exc:
@@ -44,7 +40,9 @@ def open_serial(url, baud):
         raise errors.Unreachable(
             f"cannot open {url}: {reason}: check the cable, or choose another port with --port (`rig ports` lists them)"
         ) from exc
-    except (RuntimeError, OSError) as exc:  # EmulatorNotBuilt / EmulatorError and OS failures
+    except errors.RigError:
+        raise  # the emulated rig's own one-line errors (EmulatorNotBuilt ...)
+    except (RuntimeError, OSError) as exc:
         raise errors.Unreachable(" ".join(str(exc).split())) from exc
 
 
@@ -94,8 +92,8 @@ class _InterruptsIgnored:
 class RigConnection:
     """A connected rig for the duration of a `with` block (see the module docstring).
 
-    Commands that may move the motors go through `spin`, `motor`, `arm` and `fire` here, which
-    remember that STOP is owed at the end. Everything else is on `.client`.
+    Every request goes through the methods here; the client's motion tracker (motion.py) knows
+    whether SPIN, MOTOR, ARM or FIRE left a STOP owed, and close() settles it.
     """
 
     def __init__(
@@ -110,10 +108,9 @@ class RigConnection:
         self.url = None
         self.serial = None
         self.tap = None
-        self.client = None
+        self._client = None
         self.events = None
         self.hello = None
-        self.motion_commanded = False
         self.motors_after = None  # how close() left them: errors.MOTORS_* or None
         self._signals = SignalGuard()
 
@@ -129,14 +126,11 @@ class RigConnection:
                 self.tap.add_listener(stderr_frame_printer())
             if self.frame_listener is not None:
                 self.tap.add_listener(self.frame_listener)
-            from spinrig.host.device.client import Client
-            from spinrig.host.device.spinning import EventFeed
-
-            self.client = Client(self.tap)
-            self.events = EventFeed(self.client)
+            self._client = Client(self.tap)
+            self.events = EventFeed(self._client)
             self.hello = self._connect()
             if self.keepalive:
-                self.client.start_keepalive()
+                self._client.start_keepalive()
         except BaseException:
             self.close()
             raise
@@ -149,13 +143,11 @@ class RigConnection:
         return False
 
     def _connect(self):
-        import spinrig.host.device.client as clientlib
-
         try:
             with warnings.catch_warnings(record=True) as caught:
-                warnings.simplefilter("always", clientlib.ProtocolVersionWarning)
-                hello = self.client.connect(timeout=self.hello_timeout_s)
-        except clientlib.DeviceTimeout as exc:
+                warnings.simplefilter("always", ProtocolVersionWarning)
+                hello = self._client.connect(timeout=self.hello_timeout_s)
+        except errors.DeviceTimeout as exc:
             raise errors.Unreachable(
                 f"no HELLO from a rig on {self.url} within {self.hello_timeout_s:g} s: is the spinrig "
                 "firmware on it (`rig flash`) and is this the right port (`rig ports`)?"
@@ -172,56 +164,77 @@ class RigConnection:
         """
         with _InterruptsIgnored():
             try:
-                if self.client is not None and self.motion_commanded:
-                    self.motors_after = errors.MOTORS_LEASE
-                    if self.link_alive():
-                        try:
-                            self.client.stop(timeout=STOP_TIMEOUT_S)
-                            self.motion_commanded = False
-                            self.motors_after = errors.MOTORS_STOPPED
-                        except Exception:
-                            pass  # the lease stops the motors when the link is really gone
+                if self._client is not None:
+                    self.motors_after = self._client.motion.release(self._client, STOP_TIMEOUT_S)
             finally:
-                for part in (self.client, self.serial):
+                for part in (self._client, self.serial):
                     if part is not None:
                         try:
                             part.close()
                         except Exception:
                             pass
-                self.client = self.serial = None
+                self._client = self.serial = None
                 self._signals.__exit__()
 
+    @property
+    def motion_commanded(self):
+        """True while the motors may be moving at our command (a STOP is owed)."""
+        return self._client is not None and self._client.motion.owed
+
     def link_alive(self):
-        return self.client is not None and self.client.link_error is None
+        return self._client is not None and self._client.link_error is None
 
     def check_link(self):
         """Unreachable (exit 4) once the port has failed: the cable was pulled or the device vanished."""
-        if self.client is not None and self.client.link_error is not None:
-            raise errors.Unreachable(errors.lost_link_line(self.client.link_error, self.url))
+        if self._client is not None and self._client.link_error is not None:
+            raise errors.Unreachable(errors.lost_link_line(self._client.link_error, self.url))
 
     # ---------------------------------------------------------------- commands that move things
 
     def spin(self, hz):
-        self.motion_commanded = True
-        return self.client.spin(hz)
+        return self._client.spin(hz)
 
     def motor(self, motor, duty_pm):
-        self.motion_commanded = True
-        return self.client.motor(motor, duty_pm)
+        return self._client.motor(motor, duty_pm)
 
     def arm(self):
-        self.motion_commanded = True
-        return self.client.arm()
+        return self._client.arm()
 
     def fire(self):
-        self.motion_commanded = True
-        return self.client.fire()
+        return self._client.fire()
 
     def stop(self):
-        reply = self.client.stop()
-        self.motion_commanded = False
-        return reply
+        return self._client.stop()
 
     def estop(self):
         """The E-stop byte: both motors off at once (no slew), latched until CLEAR."""
-        self.client.estop()
+        self._client.estop()
+
+    # ---------------------------------------------------------------- requests that move nothing
+
+    def status(self):
+        return self._client.status()
+
+    def counters(self):
+        return self._client.counters()
+
+    def clear(self):
+        return self._client.clear()
+
+    def tel_rate(self, period_s):
+        return self._client.tel_rate(period_s)
+
+    def config_get(self, key):
+        return self._client.config_get(key)
+
+    def config_set(self, key, value):
+        return self._client.config_set(key, value)
+
+    def config_list(self):
+        return self._client.config_list()
+
+    def config_save(self):
+        return self._client.config_save()
+
+    def config_reset(self):
+        return self._client.config_reset()

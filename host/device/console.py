@@ -2,8 +2,8 @@
 
 import time
 
-import click
-
+from spinrig.host.base.clock import local_clock
+from spinrig.host.base.errors import NakError
 from spinrig.host.device.keys import ENTER, EOF
 from spinrig.host.device.spinning import fire_shot, latched_problem, stopped_by_itself
 
@@ -14,26 +14,6 @@ MANUAL_VALVE_TIMEOUT_S = 60.0
 SHOT_STATES = {"ARMED", "FIRE"}  # passed through by every shot: not worth a line each
 
 
-class Screen:
-    """The console's output: a live status line on stderr, lasting lines above it."""
-
-    def __init__(self, progress, results_to_stdout=True):
-        self.progress = progress
-        self.results_to_stdout = results_to_stdout
-
-    def live(self, text):
-        self.progress.update(text)
-
-    def say(self, text):
-        """A line that stays: on stdout (the session's record) unless stdout carries JSON."""
-        self.progress.done()
-        click.echo(text, err=not self.results_to_stdout)
-
-    def ask(self, text):
-        self.progress.done()
-        click.echo(text, err=True)
-
-
 def live_line(status, legend=KEY_LEGEND):
     a, b = status.measured_hz
     return f"{status.state:<7} A {a:+7.2f} Hz  B {b:+7.2f} Hz  (target {status.target_hz:+.2f})   {legend}"
@@ -41,7 +21,7 @@ def live_line(status, legend=KEY_LEGEND):
 
 def shot_line(shot):
     a, b = shot.measured_hz
-    when = time.strftime("%H:%M:%S", time.localtime(shot.fired_at)) + f".{int(shot.fired_at * 1000) % 1000:03d}"
+    when = local_clock(shot.fired_at)
     valve = f"valve {shot.valve_ms} ms" if shot.valve_ms else "manual valve"
     text = f"shot #{shot.shot} at {when}: A {a:+.3f} Hz, B {b:+.3f} Hz (target {shot.target_hz:+.2f}), {valve}"
     if shot.opened_at is not None:
@@ -55,6 +35,9 @@ def shot_line(shot):
 
 class OperatorConsole:
     """Key loop over a READY rig; raises DeviceFault (exit 5) or Unreachable (exit 4) when the rig does.
+
+    `screen` shows what happens: live(text) redraws the status line, say(text) prints a line that
+    stays, ask(text) a question (the command line's Screen, host/cli/output.py).
 
     respin() is called for `r` and must spin up again and report READY (it is `rig spin`'s own
     spin-up, so the console shows exactly what the command shows). `keys` has read_key(timeout)
@@ -73,7 +56,7 @@ class OperatorConsole:
         self.respin = respin
         self.legend = legend
         self.shots = []
-        self.status = rig.client.status()
+        self.status = rig.status()
 
     def run(self):
         self.screen.ask(KEYS_HELP)
@@ -105,7 +88,7 @@ class OperatorConsole:
         """Take in what the rig reported; stop on a fault, E-stop or lost link; redraw the live line."""
         self.rig.check_link()
         before = self.status.state
-        self.status = self.rig.events.next_reading(self.status, timeout=0.0, client=self.rig.client)
+        self.status = self.rig.events.next_reading(self.status, timeout=0.0)
         problem = latched_problem(self.status)
         if problem:
             raise problem
@@ -135,8 +118,6 @@ class OperatorConsole:
         return None
 
     def fire(self):
-        from spinrig.host.device.client import NakError
-
         if self.status.state != "READY":
             self.screen.say(f"not READY ({self.status.state}): wait for READY, or r to spin up again")
             return
@@ -159,11 +140,11 @@ class OperatorConsole:
             return
         if shot is None:
             self.screen.say("valve not opened: no shot recorded")
-            self.status = self.rig.client.status()
+            self.status = self.rig.status()
             return
         self.shots.append(shot)
         self.screen.say(shot_line(shot))
-        self.status = self.rig.client.status()  # the shot consumed the telemetry meanwhile
+        self.status = self.rig.status()  # the shot consumed the telemetry meanwhile
 
     def _manual_valve(self):
         """True once the operator presses Enter to say the valve is open. Any other key, or no

@@ -76,7 +76,7 @@ def main(argv=None):
         print(autodetect())
     except BadInput as exc:
         print(f"ports: {exc}", file=sys.stderr)
-        return exc.exit_code
+        return 2  # a usage error, as `rig` exits for the same choice
     return 0
 
 

@@ -4,15 +4,16 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
-from spinrig.protocol import CAPS, CONFIG_STATUS, FAULTS, FLAGS, RESET_CAUSES, state_name
-
-MHZ_PER_HZ = 1000
-MS_PER_S = 1000
+from spinrig.host.base.units import mhz_to_hz
+from spinrig.protocol import CAPS, CONFIG_STATUS, FAULTS, FLAGS, REQUESTS, RESET_CAUSES, state_name
 
 
-def hz_to_mhz(hz: float) -> int:
-    """Spin on the wire: integer mHz, rounded to the nearest (10.0004 Hz -> 10000 mHz)."""
-    return int(round(hz * MHZ_PER_HZ))
+def _spin_limit_hz() -> float:
+    spin = next(f for f in REQUESTS["SPIN"].args if f.name == "spin_mhz")
+    return mhz_to_hz(spin.max)
+
+
+SPIN_LIMIT_HZ = _spin_limit_hz()  # the rig's spin range, -16..16 Hz in the spec: SPIN's spin_mhz
 
 
 @dataclass(frozen=True)
@@ -78,8 +79,8 @@ class Status:
             state_name(f["state"]),
             FLAGS.names(f["flags"]),
             FAULTS.names(f["faults"]),
-            f["spin_mhz"] / MHZ_PER_HZ,
-            (f["meas_a_mhz"] / MHZ_PER_HZ, f["meas_b_mhz"] / MHZ_PER_HZ),
+            mhz_to_hz(f["spin_mhz"]),
+            (mhz_to_hz(f["meas_a_mhz"]), mhz_to_hz(f["meas_b_mhz"])),
             (f["duty_a_pm"], f["duty_b_pm"]),
             dict(f),
         )
@@ -102,7 +103,9 @@ class Cleared:
 
 
 @dataclass(frozen=True)
-class Shot:
+class FireReply:
+    """The FIRE reply: the device's shot number and how long the valve opens."""
+
     shot: int
     valve_s: float  # 0: no valve fitted, the operator opens it now
 

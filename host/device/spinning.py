@@ -1,15 +1,14 @@
-"""The `rig spin` machinery: spin-up to READY, one shot, the event feed — reusable by campaigns."""
+"""The `rig spin` machinery: spin-up to READY and one shot — reusable by campaigns."""
 
-import collections
-import queue
 import re
 import time
 from dataclasses import dataclass
 
 from spinrig.host.base.errors import DeviceFault, Unreachable
+from spinrig.host.base.units import mhz_to_hz, ms_to_s, s_to_ms
 from spinrig.host.device.replies import Status
+from spinrig.protocol import FAULTS, STATES
 
-MHZ = 1000.0
 OPEN_LOOP_NOTE = "open loop: speeds are feed-forward estimates, READY unverified"
 
 
@@ -38,7 +37,6 @@ ONE_MOTOR = re.compile(r"\bMotor [AB]\b")
 def fault_meaning(name):
     """What a fault bit means, for one line: its spec doc's first clause, with "Motor A/B" made
     "motor", so that the A and B faults of one kind read alike (their names say which)."""
-    from spinrig.protocol import FAULTS
 
     fault = FAULTS.by_name.get(name)
     if fault is None:
@@ -100,12 +98,12 @@ def spin_up(rig, target_hz, timeout_s, on_progress=None):
     """
     events = rig.events
     events.drain()
-    problem = latched_problem(rig.client.status())
+    problem = latched_problem(rig.status())
     if problem:
         raise problem
     rig.spin(target_hz)
     start = time.monotonic()
-    reading = rig.client.status()
+    reading = rig.status()
     while reading.state != "READY":
         problem = latched_problem(reading)
         if problem:
@@ -115,20 +113,20 @@ def spin_up(rig, target_hz, timeout_s, on_progress=None):
             on_progress(reading, elapsed)
         if elapsed >= timeout_s:
             return SpinUp(False, target_hz, None, reading)
-        reading = events.next_reading(reading, timeout=min(0.1, timeout_s - elapsed), client=rig.client)
+        reading = events.next_reading(reading, timeout=min(0.1, timeout_s - elapsed))
         rig.check_link()
         problem = stopped_by_itself(reading, events.last_reason)
         if problem:
             raise problem
     elapsed = time.monotonic() - start
-    reading = rig.client.status()
+    reading = rig.status()
     if on_progress:
         on_progress(reading, elapsed)
     return SpinUp(reading.state in ("READY", "ARMED"), target_hz, elapsed, reading)
 
 
 @dataclass
-class Shot:
+class ShotEvent:
     """One fired shot: the device's SHOT event plus what the host saw around it."""
 
     shot: int
@@ -157,7 +155,7 @@ class Shot:
 
 
 def fire_shot(rig, target_hz, wait_for_manual_valve=None, shot_timeout_s=3.0, wait_pulse=True):
-    """ARM then FIRE; returns the Shot once the device reports it (and, with wait_pulse, once a
+    """ARM then FIRE; returns the ShotEvent once the device reports it (and, with wait_pulse, once a
     fitted valve's pulse is over: a STOP before that would cut it short).
 
     With no valve fitted the FIRE reply has valve_ms = 0: `wait_for_manual_valve()` is then
@@ -170,97 +168,24 @@ def fire_shot(rig, target_hz, wait_for_manual_valve=None, shot_timeout_s=3.0, wa
     rig.arm()
     reply = rig.fire()
     fired_at = time.time()
-    shot = Shot(
+    shot = ShotEvent(
         shot=reply.shot,
         target_hz=target_hz,
         measured_hz=(float("nan"),) * 2,
-        valve_ms=int(round(reply.valve_s * 1000)),
+        valve_ms=s_to_ms(reply.valve_s),
         fired_at=fired_at,
     )
     if reply.manual and wait_for_manual_valve is not None:
         if not wait_for_manual_valve():
             return None
         shot.opened_at = time.time()
-        shot.opened_hz = rig.client.status().measured_hz
+        shot.opened_hz = rig.status().measured_hz
     event = events.wait_for("SHOT", timeout=shot_timeout_s, where=lambda m: m["shot"] == shot.shot)
     if event is not None:
-        shot.measured_hz = (event["meas_a_mhz"] / MHZ, event["meas_b_mhz"] / MHZ)
+        shot.measured_hz = (mhz_to_hz(event["meas_a_mhz"]), mhz_to_hz(event["meas_b_mhz"]))
     if shot.valve_ms and wait_pulse:
         # a fitted valve's pulse is over when the device leaves FIRE
-        from spinrig.protocol import STATES
-
         events.wait_for(
-            "STATE", timeout=shot_timeout_s + shot.valve_ms / 1000.0, where=lambda m: m["prev"] == STATES.value("FIRE")
+            "STATE", timeout=shot_timeout_s + ms_to_s(shot.valve_ms), where=lambda m: m["prev"] == STATES.value("FIRE")
         )
     return shot
-
-
-class EventFeed:
-    """The device's events as the CLI consumes them: a queue fed by the client, with helpers.
-
-    Every event taken from the queue is also kept in `recent` (until the next drain()), so a
-    SHOT consumed while the console redraws is still found by the shot that waits for it.
-    """
-
-    def __init__(self, client):
-        self.queue = client.event_queue()
-        self.recent = collections.deque(maxlen=256)
-        self.last_reason = None
-
-    def drain(self):
-        """Forget everything that arrived so far."""
-        self.recent.clear()
-        while True:
-            try:
-                self.queue.get_nowait()
-            except queue.Empty:
-                return
-
-    def get(self, timeout):
-        try:
-            message = self.queue.get(timeout=max(0.0, timeout))
-        except queue.Empty:
-            return None
-        if message.name == "STATE":
-            from spinrig.protocol import reason_name
-
-            self.last_reason = reason_name(message["reason"])
-        self.recent.append(message)
-        return message
-
-    def next_reading(self, current, timeout, client=None):
-        """The newest TEL (or a STATUS read after a STATE/FAULT event); `current` if none came.
-
-        Takes every event already queued, then waits up to `timeout` s for one more.
-        """
-        deadline = time.monotonic() + timeout
-        latest, changed = current, False
-        while True:
-            message = self.get(deadline - time.monotonic())
-            if message is None:
-                break
-            if message.name == "TEL":
-                latest = Status.from_fields(message.fields)
-            elif message.name in ("STATE", "FAULT"):
-                changed = True
-            if self.queue.empty() and time.monotonic() >= deadline:
-                break
-        if changed and client is not None:
-            return client.status()
-        return latest
-
-    def wait_for(self, name, timeout, where=None):
-        """The event called `name` (matching `where`) seen since drain() or arriving within `timeout` s."""
-
-        def matches(message):
-            return message.name == name and (where is None or where(message))
-
-        for message in list(self.recent):
-            if matches(message):
-                return message
-        deadline = time.monotonic() + timeout
-        while (remaining := deadline - time.monotonic()) > 0:
-            message = self.get(remaining)
-            if message is not None and matches(message):
-                return message
-        return None

@@ -9,15 +9,20 @@ longer read: the emulator keeps running until Ctrl-C or SIGTERM.
 """
 
 import json
-import os
-import select
+import sys
+import time
 
-import click
-
-from spinrig.host.emulator.harness import EmulatorError
+from spinrig.host.base.errors import EmulatorError
+from spinrig.host.base.lines import END, InputReader
 
 QUIT_WORDS = ("quit", "exit")
 HINT = "type emulator commands here: help, inject stall a, inject encoder b, inject unplug, clear all, status"
+
+
+def _show(text, err=False):
+    stream = sys.stderr if err else sys.stdout
+    stream.write(text + "\n")
+    stream.flush()
 
 
 class ControlConsole:
@@ -25,43 +30,39 @@ class ControlConsole:
 
     def __init__(self, emu, stream, as_json=False):
         self.emu, self.as_json = emu, as_json
-        self.fd = _fileno(stream)
-        self._partial = b""
+        fd = _fileno(stream)
+        self.input = InputReader(fd) if fd is not None else None
 
     def poll(self, timeout_s):
         """Handle the lines typed within `timeout_s`; False once the user typed quit."""
-        if self.fd is None:
-            select.select([], [], [], timeout_s)
+        if self.input is None:
+            time.sleep(timeout_s)
             return True
-        ready, _, _ = select.select([self.fd], [], [], timeout_s)
-        if not ready:
-            return True
-        chunk = os.read(self.fd, 4096)
-        if not chunk:  # end of input: stop reading, keep the emulator
-            self.fd = None
-            return True
-        *lines, self._partial = (self._partial + chunk).split(b"\n")
-        for raw in lines:
-            line = raw.decode("utf-8", "replace").strip()
+        line = self.input.read_line(timeout_s)
+        while isinstance(line, str):
+            line = line.strip()
             if line.lower() in QUIT_WORDS:
                 return False
             if line:
                 self.run(line)
+            line = self.input.read_line(0)
+        if line is END:  # end of input: stop reading, keep the emulator
+            self.input = None
         return True
 
     def run(self, line):
         try:
             reply = self.emu.command(line)
         except EmulatorError as exc:
-            click.echo(f"emulator: {' '.join(str(exc).split())}", err=True)
+            _show(f"emulator: {' '.join(str(exc).split())}", err=True)
             return
         if reply.get("pty") and reply["pty"] != self.emu.info.get("pty"):
             self.emu.info["pty"] = reply["pty"]  # `clear unplug`: the cable is back on a new pty
-            click.echo(f"the rig is now on {reply['pty']}", err=True)
+            _show(f"the rig is now on {reply['pty']}", err=True)
         if not self.as_json and reply.get("cmd") == "help":
-            click.echo("\n".join(reply.get("commands", [])))
+            _show("\n".join(reply.get("commands", [])))
         else:
-            click.echo(json.dumps(reply, separators=(",", ":")))
+            _show(json.dumps(reply, separators=(",", ":")))
 
 
 def _fileno(stream):

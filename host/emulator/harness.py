@@ -27,6 +27,8 @@ from typing import Any, Iterator
 
 import serial
 
+from spinrig.host.base.errors import EmulatorError, EmulatorNotBuilt
+
 ROOT = Path(__file__).resolve().parents[2]
 ELF_RELATIVE = Path(".pio/build/uno/firmware.elf")
 BIN_RELATIVE = Path("build/emulator/rig-emulator")
@@ -44,14 +46,6 @@ PLANT_OPTIONS = {
 }
 MOTORS = ("a", "b", "both")
 DEFAULT_PPR = 20  # the harness's encoders, and the firmware's enc_ppr default
-
-
-class EmulatorError(RuntimeError):
-    """The harness failed, refused a command, or went away."""
-
-
-class EmulatorNotBuilt(EmulatorError):
-    """The harness binary or the firmware image has not been built yet."""
 
 
 def repo_root() -> Path:

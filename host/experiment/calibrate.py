@@ -9,8 +9,9 @@ or do not determine) and the standard errors are spinrig.sim.fit_parameters'.
 
 from __future__ import annotations
 
+from spinrig.host.base.clock import iso_utc
 from spinrig.host.experiment.report import fixed, measured_shots
-from spinrig.host.experiment.shotlog import Session, ShotLog, now_iso
+from spinrig.host.experiment.shotlog import Session, ShotLog
 
 
 def fit_session(log: ShotLog, session: Session, fit, *, model, aero, base_profile, overrides):
@@ -34,7 +35,7 @@ def provenance(session: Session, result) -> dict:
     return {
         "session": session.name,
         "session_source": session.source,
-        "date": now_iso(),
+        "date": iso_utc(),
         "method": (
             f"rig calibrate: scipy.optimize.least_squares over every measured shot at its measured spin, "
             f"model {result.model}, aero {result.aero}, base profile {result.base_profile}; "

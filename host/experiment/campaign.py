@@ -18,7 +18,7 @@ import random
 from dataclasses import dataclass
 from pathlib import Path
 
-from spinrig.host.experiment.shotlog import Session, Shot, ShotLog, ShotLogError, Slot
+from spinrig.host.experiment.shotlog import Session, ShotLog, ShotLogError, ShotRecord, Slot
 
 ORDER_MODES = ("as-given", "random")
 
@@ -46,9 +46,9 @@ class Progress:
     """Where a campaign stands: done/skipped slots, a fired-but-unmeasured shot, what is open."""
 
     plan: tuple[Slot, ...]
-    done: dict[int, Shot]  # position -> its measured shot
-    skipped: dict[int, Shot]  # position -> its skip record
-    pending: dict[int, Shot]  # position -> fired, not yet measured (the run was interrupted)
+    done: dict[int, ShotRecord]  # position -> its measured shot
+    skipped: dict[int, ShotRecord]  # position -> its skip record
+    pending: dict[int, ShotRecord]  # position -> fired, not yet measured (the run was interrupted)
 
     def open_slots(self, include_skipped: bool = False) -> list[Slot]:
         """Slots still to shoot, in run order (pending ones first: the ball already flew)."""
@@ -116,7 +116,7 @@ def _num(value, fmt):
     return "" if value is None else format(value, fmt)
 
 
-def describe_session(session: Session, prog: Progress, shots: list[Shot]) -> str:
+def describe_session(session: Session, prog: Progress, shots: list[ShotRecord]) -> str:
     """`rig session show`: the header, then every record in the order it was made."""
     from spinrig.host.base.text import plural, table
 

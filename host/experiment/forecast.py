@@ -47,12 +47,6 @@ def forecast(spin_hz, sim_options):
     )
 
 
-def heading(spin_hz, sim_options):
-    sense = "topspin" if spin_hz > 0 else "backspin" if spin_hz < 0 else "no spin"
-    model = sim_options.resolved_model()
-    return f"{spin_hz:+g} Hz {sense} · model {model} · aero {sim_options.aero} · profile {sim_options.profile}"
-
-
 def picture(result, width=72, height=12):
     from spinrig.sim.picture import render_trajectory
 

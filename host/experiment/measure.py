@@ -30,10 +30,12 @@ from __future__ import annotations
 import math
 import re
 
+from spinrig.host.device.replies import SPIN_LIMIT_HZ
+
 DEFAULT_FPS = 240.0
 DEFAULT_RULER_M = 0.10
-SPIN_LIMIT_HZ = 16.0  # the rig's range, as SPIN accepts it
 MAX_DISTANCE_M = 20.0  # nothing this rig launches lands further: a typo or a cm value
+SPIN_RANGE_TEXT = f"spin must be between {-SPIN_LIMIT_HZ:g} and {SPIN_LIMIT_HZ:g} Hz"
 PER_FRACTIONS = {"rev": 1, "quarter": 4, "half": 2}
 
 
@@ -128,5 +130,5 @@ def parse_spin(text: str, *, setting_hz: float, fps: float = DEFAULT_FPS) -> flo
             sense = "backspin, negative" if setting_hz < 0 else "topspin, positive"
             raise EntryError(f"{value:g} Hz has the wrong sign for the {setting_hz:g} Hz setting ({sense})")
     if abs(value) > SPIN_LIMIT_HZ:
-        raise EntryError(f"{value:.2f} Hz is out of range: spin must be between -16 and 16 Hz")
+        raise EntryError(f"{value:.2f} Hz is out of range: {SPIN_RANGE_TEXT}")
     return value

@@ -18,7 +18,10 @@ from dataclasses import asdict, dataclass
 from decimal import ROUND_HALF_UP, Decimal
 from pathlib import Path
 
-from spinrig.host.experiment.shotlog import Session, Shot, ShotLog, ShotLogError
+from spinrig.host.base.errors import ShotLogError
+from spinrig.host.device.replies import SPIN_LIMIT_HZ
+from spinrig.host.experiment.shotlog import Session, ShotLog, ShotRecord
+from spinrig.sim.aero import DEFAULT_AERO
 
 
 @dataclass(frozen=True)
@@ -58,7 +61,7 @@ def _spread(values: list[float]) -> tuple[float, float | None, float | None]:
     return mean, unc, std
 
 
-def measured_shots(log: ShotLog, session: Session) -> list[Shot]:
+def measured_shots(log: ShotLog, session: Session) -> list[ShotRecord]:
     shots = log.shots(session, statuses=("ok",))
     if not shots:
         raise ShotLogError(
@@ -67,9 +70,9 @@ def measured_shots(log: ShotLog, session: Session) -> list[Shot]:
     return shots
 
 
-def summarise(shots: list[Shot]) -> list[SettingSummary]:
+def summarise(shots: list[ShotRecord]) -> list[SettingSummary]:
     """One summary per spin setting, in ascending spin."""
-    by_setting: dict[float, list[Shot]] = {}
+    by_setting: dict[float, list[ShotRecord]] = {}
     for shot in shots:
         by_setting.setdefault(shot.setting_hz, []).append(shot)
     rows = []
@@ -87,10 +90,10 @@ def summarise(shots: list[Shot]) -> list[SettingSummary]:
 
 
 def model_label(sim_options) -> str:
-    """`slide, profile rig` (+ aero and --set overrides when not the defaults)."""
+    """`slide, profile rig` (+ aero and --set overrides when not the defaults): a curve's legend on the plot."""
     if sim_options.resolved_model() == "essay":
         return "essay program (its Table 1)"
-    extra = "" if sim_options.aero == "stepanek" else f", aero {sim_options.aero}"
+    extra = "" if sim_options.aero == DEFAULT_AERO else f", aero {sim_options.aero}"
     extra += "".join(f", {k}={v:g}" for k, v in sim_options.params.items())
     return f"{sim_options.resolved_model()}, profile {sim_options.profile}{extra}"
 
@@ -117,7 +120,7 @@ def rms(values) -> float:
     return math.sqrt(math.fsum(v * v for v in values) / len(values))
 
 
-def shot_rms(shots: list[Shot], sim_options) -> float:
+def shot_rms(shots: list[ShotRecord], sim_options) -> float:
     predicted = model_distances([s.spin_hz for s in shots], sim_options)
     return rms(s.distance_m - float(p) for s, p in zip(shots, predicted))
 
@@ -171,7 +174,7 @@ def as_text(session: Session, rows: list[SettingSummary], sim_options, n_shots: 
     return "\n".join(
         [
             f"session {session.name}: {plural(n_shots, 'measured shot')} at {plural(len(rows), 'setting')}; "
-            f"model {model_label(sim_options)} at each setting's mean measured spin",
+            f"{sim_options.heading()} at each setting's mean measured spin",
             "± = (max - min) / 2 as in the essay's Table 4; std = sample standard deviation (blank for one shot)",
             "",
             table(cells, headers, align=[">"] * len(headers)),
@@ -195,10 +198,10 @@ def as_csv(rows: list[SettingSummary]) -> str:
 
 # ------------------------------------------------------------------------------------ Graph 4
 
-CURVE_SPINS = (-16.0, 16.0, 0.25)
+CURVE_SPINS = (-SPIN_LIMIT_HZ, SPIN_LIMIT_HZ, 0.25)
 
 
-def plot_graph4(path, session: Session, rows: list[SettingSummary], shots: list[Shot], curves: list) -> Path:
+def plot_graph4(path, session: Session, rows: list[SettingSummary], shots: list[ShotRecord], curves: list) -> Path:
     """The essay's Graph 4 for a session (spinrig.sim.plots draws it): every shot (faint), each
     setting's mean with its (max - min)/2 error bars, and one curve per (label, SimOptions)."""
     import numpy as np

@@ -11,16 +11,17 @@ first on the next run: its SHOT record is already in the log.
 from __future__ import annotations
 
 import math
+import sys
 import time
 from dataclasses import dataclass
-from datetime import datetime, timezone
-
-import click
 
 import spinrig.host.experiment.campaign as campaign
+from spinrig.host.base.clock import iso_utc
+from spinrig.host.base.lines import END
 from spinrig.host.device.keys import ENTER, EOF
 from spinrig.host.experiment.measure import DEFAULT_FPS, DEFAULT_RULER_M, EntryError, parse_distance, parse_spin
 from spinrig.host.experiment.shotlog import Session, ShotLog, Slot
+from spinrig.sim.params import sense
 
 SKIP, REDO, QUIT = "s", "r", "q"
 KEY_LEGEND = "[f]ire [s]kip [q]uit"  # the live line while READY: s skips here, not stops
@@ -37,69 +38,42 @@ class Command(Exception):
         self.key = key
 
 
+def _echo(text, nl=True):
+    """The operator's typing and the prompts, on stderr (stdout is the session's record or its JSON)."""
+    sys.stderr.write(text + ("\n" if nl else ""))
+    sys.stderr.flush()
+
+
 class OperatorInput:
     """Keys and typed entries from the operator.
 
-    On a terminal (cbreak, via host.keys.KeyReader): single keys act at once; an entry is edited
-    in place (Backspace, Ctrl-U) and s/r/q as its first key are commands. From a pipe each line
-    is one answer, and a line that is just s, r or q is the command.
+    On a terminal (cbreak, via device.keys.KeyReader): single keys act at once; an entry is
+    edited in place (Backspace, Ctrl-U) and s/r/q as its first key are commands. From a pipe
+    each line is one answer, and a line that is just s, r or q is the command.
     """
-
-    _WAITING = object()
 
     def __init__(self, keys):
         self.keys = keys
-        self._lines = []
-        self._partial = b""
-        self._eof = False
 
     def flush(self):
         """Forget keys typed ahead on a terminal (an old Enter must not fire a new shot)."""
         if self.keys.is_tty:
             self.keys.flush()
 
-    def _next_line(self, timeout):
-        """The next line from a pipe, EOF when it ended, or _WAITING after `timeout` s."""
-        import os
-        import select
-
-        while not self._lines:
-            if self._eof:
-                return EOF
-            ready, _, _ = select.select([self.keys.fd], [], [], timeout)
-            if not ready:
-                return self._WAITING
-            chunk = os.read(self.keys.fd, 4096)
-            if not chunk:
-                self._eof = True
-                if self._partial.strip():
-                    self._lines.append(self._partial)
-                continue
-            *complete, self._partial = (self._partial + chunk).split(b"\n")
-            self._lines += complete
-        return self._lines.pop(0).decode("utf-8", "replace").strip()
-
     def read_key(self, timeout=None):
         """One key: "f", ENTER, EOF ... or None after `timeout` s (KeyReader's interface, so the
         operator console of `rig spin` can ask its questions through this too)."""
-        if self.keys.is_tty:
-            return self.keys.read_key(timeout=timeout)
-        line = self._next_line(timeout)
-        if line is self._WAITING:
-            return None
-        if line is EOF:
-            return EOF
-        return ENTER if line == "" else line[:1].lower()
+        return self.keys.read_key(timeout=timeout)
 
     def entry(self, prompt):
         """A typed answer (str, '' for just Enter); raises Command for s/r/q; end of input quits."""
-        click.echo(prompt, nl=False, err=True)
+        _echo(prompt, nl=False)
         if not self.keys.is_tty:
-            line = self._next_line(None)
-            if line is EOF:
-                click.echo("", err=True)
+            line = self.keys.read_line(None)
+            if line is END:
+                _echo("")
                 raise Command(QUIT)
-            click.echo(line, err=True)
+            _echo(line)
             if line.lower() in COMMAND_KEYS:
                 raise Command(line.lower())
             return line
@@ -107,24 +81,24 @@ class OperatorInput:
         while True:
             key = self.keys.read_key(timeout=None)
             if key == ENTER:
-                click.echo("", err=True)
+                _echo("")
                 return typed
             if key == EOF:
-                click.echo("", err=True)
+                _echo("")
                 raise Command(QUIT)
             if not typed and key in COMMAND_KEYS:
-                click.echo(COMMAND_KEYS[key], err=True)
+                _echo(COMMAND_KEYS[key])
                 raise Command(key)
             if key in BACKSPACE:
                 if typed:
                     typed = typed[:-1]
-                    click.echo("\b \b", nl=False, err=True)
+                    _echo("\b \b", nl=False)
             elif key == "\x15":  # Ctrl-U: clear the line
-                click.echo("\b \b" * len(typed), nl=False, err=True)
+                _echo("\b \b" * len(typed), nl=False)
                 typed = ""
             elif len(key) == 1 and key.isprintable():
                 typed += key
-                click.echo(key, nl=False, err=True)
+                _echo(key, nl=False)
 
 
 @dataclass(frozen=True)
@@ -136,14 +110,6 @@ class RunSettings:
     ruler_m: float = DEFAULT_RULER_M
     ask_first_bounce: bool = True
     include_skipped: bool = False
-
-
-def _sense(hz):
-    return "topspin" if hz > 0 else "backspin" if hz < 0 else "no spin"
-
-
-def _clock(epoch_s):
-    return datetime.fromtimestamp(epoch_s, timezone.utc).isoformat(timespec="milliseconds").replace("+00:00", "Z")
 
 
 def _finite(value):
@@ -212,7 +178,7 @@ class CampaignRun:
         number = slot.position + 1
         self.screen.say("")
         self.screen.say(
-            f"== shot {number} of {prog.n_planned} · {slot.setting_hz:+g} Hz ({_sense(slot.setting_hz)}) · "
+            f"== shot {number} of {prog.n_planned} · {slot.setting_hz:+g} Hz ({sense(slot.setting_hz)}) · "
             f"trial {slot.trial} of {self.session.trials} · {prog.n_done} measured so far =="
         )
 
@@ -287,10 +253,10 @@ class CampaignRun:
     def _wait_shot_done(self):
         """Let the FIRE state run out (the valve pulse, or the manual-valve window): STOP would
         cut a valve pulse short, and SPIN is refused until it ends."""
-        reading = self.rig.client.status()
+        reading = self.rig.status()
         deadline = time.monotonic() + SHOT_WINDOW_MAX_S
         while reading.state == "FIRE" and time.monotonic() < deadline:
-            reading = self.rig.events.next_reading(reading, timeout=0.1, client=self.rig.client)
+            reading = self.rig.events.next_reading(reading, timeout=0.1)
             self.rig.check_link()
 
     def _fire(self, slot: Slot):
@@ -350,7 +316,7 @@ class CampaignRun:
             valve_ms=shot.valve_ms,
             device_shot=shot.shot,
             predicted_m=predicted,
-            valve_opened_at=_clock(shot.opened_at) if shot.opened_at else None,
+            valve_opened_at=iso_utc(shot.opened_at) if shot.opened_at else None,
             opened_a_hz=_finite(opened[0]),
             opened_b_hz=_finite(opened[1]),
         )

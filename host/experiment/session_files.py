@@ -14,8 +14,9 @@ import json
 import math
 from pathlib import Path
 
+from spinrig.host.device.replies import SPIN_LIMIT_HZ
 from spinrig.host.experiment.campaign import ORDER_MODES
-from spinrig.host.experiment.measure import MAX_DISTANCE_M, SPIN_LIMIT_HZ
+from spinrig.host.experiment.measure import MAX_DISTANCE_M, SPIN_RANGE_TEXT
 from spinrig.host.experiment.shotlog import (
     SCHEMA_VERSION,
     SHOT_IMPORT_FIELDS,
@@ -96,7 +97,7 @@ def _checked_shot(raw: dict, where: str) -> dict:
         raise _bad(where, f"status {shot['status']!r} is not one of {', '.join(SHOT_STATUSES)}")
     for key in ("setting_hz", "spin_hz", "target_hz"):
         if key in shot and abs(shot[key]) > SPIN_LIMIT_HZ:
-            raise _bad(where, f"{key} = {shot[key]:g} is out of range: spin must be between -16 and 16 Hz")
+            raise _bad(where, f"{key} = {shot[key]:g} is out of range: {SPIN_RANGE_TEXT}")
     for key in ("distance_m", "first_bounce_m"):
         if key in shot and not 0 < shot[key] <= MAX_DISTANCE_M:
             raise _bad(where, f"{key} = {shot[key]:g} m is not a distance between 0 and {MAX_DISTANCE_M:g} m")

@@ -17,20 +17,16 @@ import json
 import os
 import sqlite3
 from dataclasses import asdict, dataclass, fields
-from datetime import datetime, timezone
 from pathlib import Path
 
-from spinrig.host.base.errors import BadInput
+from spinrig.host.base.clock import iso_utc
+from spinrig.host.base.errors import ShotLogError
 
 # PRAGMA application_id marks the file as ours ("SPIN"), so a foreign SQLite file is refused.
 APPLICATION_ID = 0x5350494E
 DB_FILENAME = "shots.sqlite3"
 SHOT_STATUSES = ("pending", "ok", "skipped", "redone")
 SPIN_SOURCES = ("video", "motors", "setting")
-
-
-class ShotLogError(BadInput):
-    """A shot-log problem the user must fix: one line, exit code 2 (bad input: the file or name)."""
 
 
 class NoShotLog(ShotLogError):
@@ -62,10 +58,6 @@ def data_dir() -> Path:
 
 def default_db_path() -> Path:
     return data_dir() / DB_FILENAME
-
-
-def now_iso() -> str:
-    return datetime.now(timezone.utc).isoformat(timespec="milliseconds").replace("+00:00", "Z")
 
 
 # ------------------------------------------------------------------------------------ schema
@@ -192,7 +184,7 @@ class Slot:
 
 
 @dataclass(frozen=True)
-class Shot:
+class ShotRecord:
     id: int
     position: int
     setting_hz: float
@@ -220,7 +212,7 @@ class Shot:
         return asdict(self)
 
 
-SHOT_COLUMNS = tuple(f.name for f in fields(Shot))
+SHOT_COLUMNS = tuple(f.name for f in fields(ShotRecord))
 # Fields an import may carry for a shot (the database assigns ids).
 SHOT_IMPORT_FIELDS = tuple(c for c in SHOT_COLUMNS if c != "id")
 
@@ -324,7 +316,7 @@ class ShotLog:
                 cur = self.db.execute(
                     "INSERT INTO sessions (name, created_at, spins_json, trials, order_mode, seed, source, note)"
                     " VALUES (?, ?, ?, ?, ?, ?, ?, ?)",
-                    (name, created_at or now_iso(), json.dumps(list(spins)), trials, order_mode, seed, source, note),
+                    (name, created_at or iso_utc(), json.dumps(list(spins)), trials, order_mode, seed, source, note),
                 )
                 self.db.executemany(
                     "INSERT INTO plan VALUES (?, ?, ?, ?)",
@@ -346,7 +338,7 @@ class ShotLog:
                 )
             values = {k: shot.get(k) for k in SHOT_IMPORT_FIELDS if shot.get(k) is not None}
             values["position"] = slot.position
-            values.setdefault("recorded_at", now_iso())
+            values.setdefault("recorded_at", iso_utc())
             cols = ["session_id", *values]
             self.db.execute(
                 f"INSERT INTO shots ({', '.join(cols)}) VALUES ({', '.join('?' * len(cols))})",
@@ -383,17 +375,17 @@ class ShotLog:
             )
         ]
 
-    def shots(self, session: Session, statuses=SHOT_STATUSES) -> list[Shot]:
+    def shots(self, session: Session, statuses=SHOT_STATUSES) -> list[ShotRecord]:
         marks = ",".join("?" * len(statuses))
         rows = self.db.execute(
             f"SELECT {', '.join(SHOT_COLUMNS)} FROM shots WHERE session_id = ? AND status IN ({marks}) ORDER BY id",
             (session.id, *statuses),
         )
-        return [Shot(*r) for r in rows]
+        return [ShotRecord(*r) for r in rows]
 
     # -- writes, one transaction each ------------------------------------------------------
     def _insert_shot(self, session: Session, slot: Slot, **values) -> int:
-        values.setdefault("recorded_at", now_iso())
+        values.setdefault("recorded_at", iso_utc())
         cols = ["session_id", "position", "setting_hz", "trial", *values]
         with self.transaction():
             cur = self.db.execute(
@@ -450,7 +442,7 @@ class ShotLog:
             changed = self.db.execute(
                 "UPDATE shots SET status = 'ok', distance_m = ?, spin_hz = ?, spin_source = ?,"
                 " first_bounce_m = ?, entry = ?, note = ?, entered_at = ? WHERE id = ? AND status = 'pending'",
-                (distance_m, spin_hz, spin_source, first_bounce_m, entry, note, now_iso(), shot_id),
+                (distance_m, spin_hz, spin_source, first_bounce_m, entry, note, iso_utc(), shot_id),
             ).rowcount
         if changed != 1:
             raise ShotLogError(f"shot {shot_id} is not waiting for a measurement")
@@ -463,11 +455,11 @@ class ShotLog:
         with self.transaction():
             self.db.execute(
                 "UPDATE shots SET status = ?, note = ?, entered_at = ? WHERE id = ? AND status = 'pending'",
-                (status, note, now_iso(), shot_id),
+                (status, note, iso_utc(), shot_id),
             )
 
     def record_skip(self, session: Session, slot: Slot, note: str = "") -> int:
-        return self._insert_shot(session, slot, status="skipped", note=note, entered_at=now_iso())
+        return self._insert_shot(session, slot, status="skipped", note=note, entered_at=iso_utc())
 
 
 class _Transaction:

@@ -11,6 +11,7 @@ from client_support import ScriptedDevice, wait_until
 
 import spinrig.host.device.client as C
 import spinrig.protocol as P
+from spinrig.host.device.motion import motion_guard
 
 
 def test_request_returns_the_ack(device, open_client):
@@ -218,23 +219,31 @@ def test_matching_versions_connect_without_warnings(device, open_client):
         assert client.connect(timeout=3, boot_wait=0).schema_hash == P.SCHEMA_HASH
 
 
-def test_session_stops_the_motors_when_an_exception_escapes(device, open_client):
+def test_motion_guard_stops_the_motors_when_an_exception_escapes(device, open_client):
     client = open_client(device)
     with pytest.raises(RuntimeError):
-        with client.session():
+        with motion_guard(client):
             client.spin(10)
             raise RuntimeError("operator code failed")
     assert [m.name for m in device.received()] == ["SPIN", "STOP"]
 
 
-def test_session_stops_after_motion_and_sends_nothing_without_it(device, open_client):
+def test_motion_guard_stops_after_motion_and_sends_nothing_without_it(device, open_client):
     client = open_client(device)
-    with client.session():
+    with motion_guard(client):
         client.status()
     assert device.received("STOP") == []
-    with client.session():
+    with motion_guard(client):
         client.spin(-3)
     assert [m.name for m in device.received()] == ["STATUS", "SPIN", "STOP"]
+
+
+def test_an_acknowledged_stop_settles_what_motion_owed(device, open_client):
+    client = open_client(device)
+    with motion_guard(client):
+        client.spin(-3)
+        client.stop()
+    assert [m.name for m in device.received()] == ["SPIN", "STOP"]
 
 
 def test_client_context_manager_stops_on_exception_and_close_ends_its_threads(device, open_client):
@@ -242,6 +251,7 @@ def test_client_context_manager_stops_on_exception_and_close_ends_its_threads(de
     client.start_keepalive(period=0.05)
     with pytest.raises(KeyError):
         with client:
+            client.spin(4)
             raise KeyError("boom")
     assert device.received()[-1].name == "STOP"
     assert not any(t.name.startswith("spinrig-client") and t.is_alive() for t in threading.enumerate())

@@ -8,6 +8,7 @@ import serial
 
 import spinrig.host.device.client as C
 import spinrig.protocol as P
+from spinrig.host.device.motion import motion_guard
 from spinrig.host.emulator.harness import Emulator, default_binary
 
 pytestmark = pytest.mark.emulator
@@ -36,11 +37,11 @@ def test_the_firmware_speaks_this_protocol_and_the_keepalive_holds_the_lease(rig
     assert rig_client.config_set("lease_ms", lease_ms) == lease_ms
     assert rig_client.start_keepalive() == pytest.approx(C.KEEPALIVE_FRACTION * lease_ms / 1000)
     states = rig_client.event_queue()
-    with rig_client.session():
+    with motion_guard(rig_client):
         rig_client.spin(8)
         time.sleep(4 * lease_ms / 1000)  # only the keepalive talks meanwhile
         assert rig_client.status().target_hz == 8.0
-    assert rig_client.status().target_hz == 0.0  # session() sent STOP on the way out
+    assert rig_client.status().target_hz == 0.0  # the guard sent STOP on the way out
     reasons = [P.reason_name(m["reason"]) for m in list(states.queue) if m.name == "STATE"]
     assert "LEASE_EXPIRED" not in reasons
 

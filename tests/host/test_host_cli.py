@@ -6,7 +6,7 @@ import click
 import pytest
 from host_support import scripted_rig, usb_port
 
-import spinrig.host.base.errors as errors
+import spinrig.host.cli.exitcodes as errors
 from spinrig.host.cli.main import COMMANDS, cli, main
 
 

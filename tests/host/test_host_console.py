@@ -96,7 +96,7 @@ def test_the_live_line_carries_the_callers_key_legend(ready_rig, terminal):
     with KeyReader(stream) as keys:
         OperatorConsole(rig, keys, 8.0, screen, respin=lambda: None, legend="[f]ire [s]kip [q]uit").refresh()
     assert screen.lines[-1].startswith("READY ") and screen.lines[-1].endswith("   [f]ire [s]kip [q]uit")
-    status = rig.client.status()
+    status = rig.status()
     assert live_line(status).endswith("   [f]ire [s]top [r]espin [q]uit")
 
 

@@ -10,7 +10,7 @@ import time
 import pytest
 from host_support import PtyRig, rig_command, rig_environment
 
-import spinrig.host.base.errors as errors
+import spinrig.host.cli.exitcodes as errors
 from spinrig import sim
 
 pytestmark = pytest.mark.emulator

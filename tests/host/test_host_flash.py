@@ -7,7 +7,7 @@ import subprocess
 import pytest
 import serial
 
-import spinrig.host.base.errors as errors
+import spinrig.host.cli.exitcodes as errors
 from spinrig import protocol as P
 from spinrig.host.cli.flash import upload_problem
 from spinrig.host.emulator.harness import Emulator, default_bootloader

@@ -3,6 +3,7 @@
 import fcntl
 import os
 import pty
+import select
 import struct
 import termios
 
@@ -16,7 +17,11 @@ def _terminal(columns):
 
 
 def _shown(master):
-    return os.read(master, 65536).decode("utf-8")
+    """Everything written so far: read until the terminal has been quiet for 0.2 s."""
+    out = b""
+    while select.select([master], [], [], 0.2)[0]:
+        out += os.read(master, 65536)
+    return out.decode("utf-8")
 
 
 def test_the_live_line_is_cut_to_the_terminal_width_so_it_redraws_in_place():

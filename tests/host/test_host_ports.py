@@ -3,7 +3,7 @@
 import pytest
 from host_support import usb_port
 
-import spinrig.host.base.errors as errors
+import spinrig.host.cli.exitcodes as errors
 import spinrig.host.device.ports as ports
 from spinrig.host.base.errors import BadInput
 
@@ -41,7 +41,7 @@ def test_two_candidates_is_an_error_listing_both(fake_ports):
     assert "2 possible rigs" in message
     assert "/dev/ttyACM0" in message and "/dev/ttyUSB0" in message and "SN 8503631" in message
     assert "--port" in message and "RIG_PORT" in message
-    assert caught.value.exit_code == errors.USAGE
+    assert errors.exit_code(caught.value) == errors.USAGE
 
 
 def test_no_candidate_lists_what_was_found(fake_ports):

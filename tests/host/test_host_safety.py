@@ -47,7 +47,7 @@ def test_sigterm_unwinds_like_ctrl_c_and_sends_stop(peer):
 
 def test_looking_without_moving_sends_no_stop(peer):
     with RigConnection(peer.path) as rig:
-        rig.client.status()
+        rig.status()
     assert peer.received("STOP") == []
 
 
@@ -68,14 +68,14 @@ def _interrupted(peer, move):
 
 
 def test_ctrl_c_says_motors_stopped_only_when_a_stop_was_sent(peer):
-    assert _interrupted(peer, lambda rig: rig.spin(5)) == ("interrupted: motors stopped", errors.INTERRUPTED)
+    assert _interrupted(peer, lambda rig: rig.spin(5)) == ("interrupted: motors stopped", exitcodes.INTERRUPTED)
     assert peer.received()[-1].name == "STOP"
-    assert _interrupted(peer, lambda rig: rig.client.status()) == ("interrupted", errors.INTERRUPTED)
-    assert _interrupted(peer, lambda rig: (rig.spin(5), rig.stop())) == ("interrupted", errors.INTERRUPTED)
+    assert _interrupted(peer, lambda rig: rig.status()) == ("interrupted", exitcodes.INTERRUPTED)
+    assert _interrupted(peer, lambda rig: (rig.spin(5), rig.stop())) == ("interrupted", exitcodes.INTERRUPTED)
 
 
 def test_ctrl_c_when_stop_gets_no_reply_leaves_it_to_the_lease(peer):
     peer.handlers["STOP"] = lambda message: None
     message, code = _interrupted(peer, lambda rig: rig.spin(5))
-    assert code == errors.INTERRUPTED
+    assert code == exitcodes.INTERRUPTED
     assert message == "interrupted: motors not confirmed stopped: the rig's lease stops them"

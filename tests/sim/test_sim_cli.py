@@ -297,7 +297,10 @@ def test_the_table_plot_shades_the_asked_uncertainty(tmp_path, drawn, method, lo
 
 
 def test_plotting_without_matplotlib_is_a_clear_message(tmp_path, monkeypatch):
+    from spinrig.host.cli.main import cli as rig
+
     monkeypatch.setitem(sys.modules, "matplotlib", None)
-    result = run(cli.predict, 3, "--plot", tmp_path / "t.png")
-    assert result.exit_code == 1 and "plotting needs matplotlib" in result.output
+    result = CliRunner().invoke(rig, ["predict", "3", "--plot", str(tmp_path / "t.png")], prog_name="rig")
+    assert result.exit_code == 2, result.output
+    assert result.output.strip() == "rig predict: plotting needs matplotlib: pip install 'spinrig[plot]'"
     assert not (tmp_path / "t.png").exists()

@@ -58,7 +58,7 @@ PHYSICS = Profile(
     params={},
     model="slide",
     uncertainty=dict(P.PLUS_MINUS),
-    provenance={"source": "essay Appendix 1; physics notes (docs/physics.md)"},
+    provenance={"source": "essay Appendix 1; physics notes (sim/PHYSICS.md)"},
 )
 
 

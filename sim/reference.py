@@ -1,6 +1,6 @@
 """A converged reference for validating the fast models: the same physics, written independently.
 
-Straight from the physics notes (docs/physics.md) and sharing no code with the fast path: the published coefficient
+Straight from the physics notes (sim/PHYSICS.md) and sharing no code with the fast path: the published coefficient
 formulas, if/else bounce laws, scipy's DOP853 at rtol = atol = 1e-12 with event location for the
 ground. ~2 ms per prediction; used by tests/sim and `make bench-sim`, never by predict().
 """

@@ -33,6 +33,7 @@ _EXPORTS = {
     "save_user_profile": "profiles",
     "user_profile_dir": "profiles",
     "PARAMETERS": "params",
+    "SimOptions": "options",
 }
 
 __all__ = sorted(_EXPORTS)

@@ -9,14 +9,14 @@ from spinrig.protocol import reason_name
 
 
 class EventFeed:
-    """The device's events as the CLI consumes them: a queue fed by the client, with helpers.
+    """The events as `rig spin`, campaigns and the monitor consume them.
 
     Every event taken from the queue is also kept in `recent` (until the next drain()), so a
     SHOT consumed while the console redraws is still found by the shot that waits for it.
     """
 
     def __init__(self, client):
-        self.client = client
+        self._client = client  # re-reads STATUS after a STATE or FAULT event
         self.queue = client.event_queue()
         self.recent = collections.deque(maxlen=256)
         self.last_reason = None
@@ -58,7 +58,7 @@ class EventFeed:
             if self.queue.empty() and time.monotonic() >= deadline:
                 break
         if changed:
-            return self.client.status()
+            return self._client.status()
         return latest
 
     def wait_for(self, name, timeout, where=None):

@@ -6,6 +6,7 @@ import time
 
 import pytest
 
+from spinrig.host.base.lines import END
 from spinrig.host.device.keys import ENTER, EOF, KeyReader
 
 
@@ -50,3 +51,27 @@ def test_lines_from_a_pipe_are_keys_and_eof_quits():
     with os.fdopen(read_end, "rb", buffering=0) as stream, KeyReader(stream) as keys:
         assert not keys.is_tty
         assert [keys.read_key(timeout=1) for _ in range(4)] == ["f", ENTER, "y", EOF]
+
+
+def test_keys_and_typed_lines_share_one_buffer_so_nothing_read_ahead_is_lost():
+    read_end, write_end = os.pipe()
+    os.write(write_end, b"f\n3.31\n  -9.6 \nq")  # arrives at once: one read takes it all
+    os.close(write_end)
+    with os.fdopen(read_end, "rb", buffering=0) as stream, KeyReader(stream) as keys:
+        assert keys.read_key(timeout=1) == "f"
+        assert keys.read_line(timeout=1) == "3.31"
+        assert keys.read_line(timeout=1) == "-9.6"
+        assert keys.read_key(timeout=1) == "q"  # a last line without its newline still counts
+        assert keys.read_line(timeout=1) is END
+
+
+def test_a_pipe_that_stays_open_gives_none_after_the_timeout():
+    read_end, write_end = os.pipe()
+    try:
+        with os.fdopen(read_end, "rb", buffering=0) as stream, KeyReader(stream) as keys:
+            os.write(write_end, b"partial")
+            assert keys.read_line(timeout=0.05) is None
+            os.write(write_end, b" line\n")
+            assert keys.read_line(timeout=1) == "partial line"
+    finally:
+        os.close(write_end)

@@ -9,6 +9,7 @@ from host_support import scripted_rig
 
 import spinrig.host.base.errors as errors
 import spinrig.host.cli.exitcodes as exitcodes
+from spinrig.host.base.errors import NakError
 from spinrig.host.device.connection import RigConnection
 
 
@@ -49,6 +50,16 @@ def test_looking_without_moving_sends_no_stop(peer):
     with RigConnection(peer.path) as rig:
         rig.status()
     assert peer.received("STOP") == []
+
+
+def test_a_refused_motion_request_still_owes_a_stop(peer):
+    """Counted when sent: a lost or refused reply does not prove the motors did not start."""
+    with RigConnection(peer.path) as rig:
+        assert not hasattr(rig, "client"), "requests go through the connection, which settles STOP"
+        with pytest.raises(NakError):
+            rig.arm()  # the idle rig refuses: not READY
+        assert rig.motion_commanded
+    assert peer.received()[-1].name == "STOP"
 
 
 def test_stop_is_not_owed_twice(peer):

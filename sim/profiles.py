@@ -63,8 +63,10 @@ PHYSICS = Profile(
 
 
 def user_profile_dir():
-    base = os.environ.get("XDG_CONFIG_HOME") or str(Path.home() / ".config")
-    return Path(base) / "spinrig" / "profiles"
+    """$XDG_CONFIG_HOME/spinrig/profiles (~/.config/...) on Linux; the OS's config folder elsewhere."""
+    import platformdirs
+
+    return Path(platformdirs.user_config_dir("spinrig", appauthor=False)) / "profiles"
 
 
 def list_profiles():

@@ -27,6 +27,7 @@ from spinrig.host.base.errors import (
     UnsupportedRequest,
     lost_link_line,
 )
+from spinrig.host.cli.output import end_live_lines
 
 # The documented exit codes (README, `rig --help`).
 OK = 0
@@ -201,6 +202,7 @@ def _name_env_var_only_if_used(exc):
 def report(exc, verbose=False, stream=None):
     """Print `exc` as one line on stderr (after its traceback with -v); return the exit code."""
     stream = stream or sys.stderr
+    end_live_lines()  # a live status line would otherwise run into the message
     message, code = describe(exc)
     if verbose and not isinstance(exc, (click.ClickException, KeyboardInterrupt, click.Abort, Terminated)):
         traceback.print_exception(exc, file=stream)

@@ -47,7 +47,7 @@ class LazyGroup(click.Group):
     def get_command(self, ctx, name):
         if name in self.lazy_commands:
             module, attr = self.lazy_commands[name].split(":")
-            return getattr(importlib.import_module(module), attr)
+            return accept_global_options(getattr(importlib.import_module(module), attr))
         return super().get_command(ctx, name)
 
     def format_commands(self, ctx, formatter):
@@ -136,6 +136,44 @@ class RigOptions:
 
 # ensure: a subcommand run on its own (tests, other tools) gets the defaults
 pass_options = click.make_pass_decorator(RigOptions, ensure=True)
+
+
+def _set_global(attr, counted=False):
+    def callback(ctx, param, value):
+        options = ctx.find_object(RigOptions)
+        if options is None or value in (None, 0):
+            return
+        setattr(options, attr, getattr(options, attr) + value if counted else value)
+
+    return callback
+
+
+def _late_global_options():
+    """`rig status --port emu://` as well as `rig --port emu:// status` (as PlatformIO takes them):
+    the group's options, hidden, on every command that has no option of that name itself."""
+    return [
+        click.Option(["--port"], type=PORT, hidden=True, expose_value=False, callback=_set_global("port")),
+        click.Option(["--baud"], type=BAUD, hidden=True, expose_value=False, callback=_set_global("baud")),
+        click.Option(
+            ["-v", "--verbose"],
+            count=True,
+            hidden=True,
+            expose_value=False,
+            callback=_set_global("verbose", counted=True),
+        ),
+    ]
+
+
+def accept_global_options(command):
+    """Add the late global options to `command` and, for a group, to every command under it (once)."""
+    if command is None or getattr(command, "rig_global_options", False):
+        return command
+    taken = {name for param in command.params for name in getattr(param, "opts", ())}
+    command.params += [o for o in _late_global_options() if not set(o.opts) & taken]
+    command.rig_global_options = True
+    for sub in getattr(command, "commands", {}).values():
+        accept_global_options(sub)
+    return command
 
 
 def _json_after_command(ctx, param, value):

@@ -5,10 +5,11 @@ import os
 import shutil
 import sys
 import time
+import weakref
 
 import click
 
-from spinrig.host.base.text import plural, table  # noqa: F401  (re-exported for the commands)
+from spinrig.host.base.text import plural, table, wrap  # noqa: F401  (re-exported for the commands)
 
 
 def emit_json(value):
@@ -24,6 +25,15 @@ def _plain(value):
     if hasattr(value, "tolist"):
         return value.tolist()
     raise TypeError(f"cannot write {type(value).__name__} as JSON")
+
+
+_LIVE = weakref.WeakSet()  # the Progress lines now drawn on a terminal
+
+
+def end_live_lines():
+    """End every live status line, so that what is printed next (an error) starts on a line of its own."""
+    for progress in list(_LIVE):
+        progress.done()
 
 
 class Progress:
@@ -56,6 +66,7 @@ class Progress:
             pad = max(0, self._width - len(text))
             self.stream.write("\r" + text + " " * pad)
             self._width = len(text)
+            _LIVE.add(self)
         else:
             self.stream.write(text + "\n")
         self.stream.flush()
@@ -75,6 +86,7 @@ class Progress:
         if self.is_tty and self._width:
             self.stream.write("\r" + " " * self._width + "\r")
             self._width = 0
+        _LIVE.discard(self)
         if text:
             self.stream.write(text + "\n")
         self.stream.flush()
@@ -101,8 +113,13 @@ class Screen:
     def say(self, text):
         """A line that stays: on stdout (the session's record) unless stdout carries JSON."""
         self.progress.done()
-        click.echo(text, err=not self.results_to_stdout)
+        click.echo(_fitted(text), err=not self.results_to_stdout)
 
     def ask(self, text):
         self.progress.done()
-        click.echo(text, err=True)
+        click.echo(_fitted(text), err=True)
+
+
+def _fitted(text):
+    """A line of prose broken between words at the terminal's width; a picture (several lines) as drawn."""
+    return text if "\n" in text else wrap(text)

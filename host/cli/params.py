@@ -1,12 +1,14 @@
-"""click parameter types of the `rig` CLI: ports, baud rates, durations (each rejects bad input in one line),
-and the command class that takes negative numbers as arguments."""
+"""click parameter types of the `rig` CLI: ports, baud rates, durations, session names (each rejects bad input in one
+line), and the command class that takes negative numbers as arguments."""
 
 import importlib
 import re
+from pathlib import Path
 
 import click
 
-_NEGATIVE_NUMBER = re.compile(r"^-(\d+\.?\d*|\.\d+)([eE][-+]?\d+)?$")
+_NUMBER = r"(\d+\.?\d*|\.\d+)([eE][-+]?\d+)?"
+_NEGATIVE_NUMBER = re.compile(rf"^-{_NUMBER}(,[-+]?{_NUMBER})*$")  # -10, or a list starting with one: -10,0,10
 STANDARD_BAUDS = (9600, 19200, 38400, 57600, 115200, 230400, 250000, 500000, 1000000)
 
 
@@ -143,3 +145,29 @@ class SignedArgsCommand(click.Command):
                 if value is not None:
                     options.append(value)
         return super().parse_args(ctx, options + (["--", *positional] if positional else []))
+
+
+class SessionName(click.ParamType):
+    """A session name usable as a file name: letters, digits, '.', '_', '-'."""
+
+    name = "NAME"
+
+    def convert(self, value, param, ctx):
+        if not re.fullmatch(r"[A-Za-z0-9][A-Za-z0-9._-]{0,63}", str(value)):
+            self.fail(
+                f"{value!r} is not a session name: use letters, digits, '.', '_' or '-' "
+                "(up to 64, starting with a letter or digit)",
+                param,
+                ctx,
+            )
+        return str(value)
+
+
+SESSION = SessionName()
+db_option = click.option(
+    "--db",
+    type=click.Path(dir_okay=False, path_type=Path),
+    envvar="RIG_DB",
+    show_envvar=True,
+    help="Shot log file (default: $XDG_DATA_HOME/spinrig/shots.sqlite3).",
+)

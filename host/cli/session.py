@@ -4,64 +4,21 @@ from pathlib import Path
 
 import click
 
+import spinrig.host.base.errors as errors
 import spinrig.host.experiment.campaign as campaign
 import spinrig.host.experiment.measure as measurement
 from spinrig.host.cli.exitcodes import simulation_errors
 from spinrig.host.cli.main import json_flag, pass_options
-from spinrig.host.cli.output import emit_json, plural, table
-from spinrig.host.cli.params import Seconds
-from spinrig.host.cli.sim_options import ASSIGNMENT, PROFILE, model_options
+from spinrig.host.cli.output import emit_json, plural, table, wrap
+from spinrig.host.cli.params import SESSION, Seconds, db_option
+from spinrig.host.cli.sim_options import ASSIGNMENT, PROFILE, SpinList, model_options
 from spinrig.host.experiment.shotlog import ShotLog
 from spinrig.sim.aero import AERO, DEFAULT_AERO
 from spinrig.sim.fitting import RIG_FIT
 from spinrig.sim.options import SimOptions
 from spinrig.sim.profiles import MODELS
 
-db_option = click.option(
-    "--db",
-    type=click.Path(dir_okay=False, path_type=Path),
-    envvar="RIG_DB",
-    show_envvar=True,
-    help="Shot log file (default: $XDG_DATA_HOME/spinrig/shots.sqlite3).",
-)
 json_option = json_flag("One JSON value on stdout (as `rig --json`).")
-
-
-class SessionName(click.ParamType):
-    """A session name usable as a file name: letters, digits, '.', '_', '-'."""
-
-    name = "NAME"
-
-    def convert(self, value, param, ctx):
-        import re
-
-        if not re.fullmatch(r"[A-Za-z0-9][A-Za-z0-9._-]{0,63}", str(value)):
-            self.fail(
-                f"{value!r} is not a session name: use letters, digits, '.', '_' or '-' "
-                "(up to 64, starting with a letter or digit)",
-                param,
-                ctx,
-            )
-        return str(value)
-
-
-class SpinList(click.ParamType):
-    """Comma-separated spin settings in Hz, each checked like `rig spin HZ` (-16..16)."""
-
-    name = "HZ,HZ,..."
-
-    def convert(self, value, param, ctx):
-        if isinstance(value, (list, tuple)):
-            return list(value)
-        from spinrig.host.cli.sim_options import SpinHz
-
-        parts = [p.strip() for p in str(value).split(",")]
-        if not all(parts):
-            self.fail(f"{value!r}: give spins separated by commas, e.g. -12,-7,0,7,12", param, ctx)
-        spins = [float(SpinHz().convert(p, param, ctx)) for p in parts]
-        if len(set(spins)) != len(spins):
-            self.fail(f"{value!r} lists a spin twice: list each setting once and use --trials for repeats", param, ctx)
-        return spins
 
 
 class ModelProfile(click.ParamType):
@@ -97,9 +54,6 @@ class ParameterList(click.ParamType):
         return names
 
 
-SESSION = SessionName()
-
-
 # ------------------------------------------------------------------------------ session group
 
 
@@ -120,7 +74,10 @@ def session():
 @session.command("new")
 @click.argument("name", type=SESSION)
 @click.option(
-    "--spins", required=True, type=SpinList(), help="Spin settings in Hz, comma-separated (negative = backspin)."
+    "--spins",
+    required=True,
+    type=SpinList(" and use --trials for repeats"),
+    help="Spin settings in Hz, comma-separated (negative = backspin).",
 )
 @click.option("--trials", type=click.IntRange(1, 100), default=3, show_default=True, help="Shots per setting.")
 @click.option(
@@ -338,6 +295,87 @@ def session_show(options, name, db):
         click.echo(campaign.describe_session(s, p, log.shots(s)))
 
 
+def _confirmed(question, yes):
+    """--yes, or a y typed at the question (no answer, or the end of input, is a no)."""
+    if yes:
+        return True
+    try:
+        return click.confirm(question, default=False, err=True)
+    except click.Abort:
+        return False
+
+
+@session.command("rename")
+@click.argument("name", type=SESSION)
+@click.argument("new_name", metavar="NEW_NAME", type=SESSION)
+@click.option("--yes", is_flag=True, help="Do not ask for confirmation.")
+@db_option
+@pass_options
+def session_rename(options, name, new_name, yes, db):
+    """Give session NAME the name NEW_NAME (its plan and shots go with it).
+
+    \b
+    Examples:
+      rig session rename swepe sweep
+      rig session rename sweep sweep-court2 --yes
+    """
+    from spinrig.host.experiment.shotlog import SessionExists
+
+    with ShotLog(db, create=False) as log:
+        s = log.session(name)
+        if new_name in log.session_names():
+            raise SessionExists(new_name, "choose another name, or delete that session first")
+        if not _confirmed(f"rename session {name} to {new_name}?", yes):
+            raise errors.BadInput(f"session {name} not renamed (answer y, or give --yes)")
+        with campaign.run_lock(log.path, name):
+            log.rename_session(s, new_name)
+    if options.json:
+        emit_json({"renamed": name, "name": new_name})
+    else:
+        click.echo(f"session {name} is now {new_name}")
+
+
+@session.command("delete")
+@click.argument("name", type=SESSION)
+@click.option("--force", is_flag=True, help="Delete even when shots are logged (a JSON backup is kept).")
+@click.option("--yes", is_flag=True, help="Do not ask for confirmation.")
+@db_option
+@pass_options
+def session_delete(options, name, force, yes, db):
+    """Remove session NAME from the shot log, e.g. one created with a mistyped name.
+
+    A session with shots logged is refused unless --force; then it is first written to a
+    re-importable JSON file in the `deleted` folder beside the log (`rig session import FILE`
+    brings it back).
+
+    \b
+    Examples:
+      rig session delete swepe
+      rig session delete old-sweep --force --yes
+    """
+    from spinrig.host.experiment.session_files import backup_before_delete
+
+    with ShotLog(db, create=False) as log:
+        s = log.session(name)
+        shots = log.shots(s)
+        if shots and not force:
+            raise errors.BadInput(
+                f"session {name} has {plural(len(shots), 'shot record')}: give --force to delete it "
+                f"(a JSON backup is kept), or `rig session rename {name} NEW` to keep it"
+            )
+        what = f" and its {plural(len(shots), 'shot record')}" if shots else ""
+        if not _confirmed(f"delete session {name}{what}?", yes):
+            raise errors.BadInput(f"session {name} not deleted (answer y, or give --yes)")
+        with campaign.run_lock(log.path, name):
+            backup = backup_before_delete(log, s) if shots else None
+            log.delete_session(s)
+    if options.json:
+        emit_json({"deleted": name, "shots": len(shots), "backup": str(backup) if backup else None})
+    else:
+        kept = f"; backup: {backup} (`rig session import {backup}` restores it)" if backup else ""
+        click.echo(f"deleted session {name}{kept}")
+
+
 @session.command("export")
 @click.argument("name", type=SESSION)
 @click.option(
@@ -511,6 +549,27 @@ def measure_distance(options, pixels, ruler_pixels, ruler_m):
 # ------------------------------------------------------------------------------ report, calibrate
 
 
+class FigureSize(click.ParamType):
+    """WIDTHxHEIGHT in inches, e.g. 8x6."""
+
+    name = "WxH"
+
+    def convert(self, value, param, ctx):
+        if isinstance(value, tuple):
+            return value
+        width, sep, height = str(value).lower().partition("x")
+        try:
+            size = (float(width), float(height))
+        except ValueError:
+            size = None
+        if not sep or size is None or not all(0.5 <= v <= 50 for v in size):
+            self.fail(f"{value!r}: give WIDTHxHEIGHT in inches between 0.5 and 50, e.g. 8x6", param, ctx)
+        return size
+
+
+REPORT_FORMATS = ("text", "md", "latex", "csv", "json")
+
+
 @click.command("report")
 @click.argument("name", type=SESSION)
 @model_options
@@ -520,17 +579,35 @@ def measure_distance(options, pixels, ruler_pixels, ruler_m):
     type=ModelProfile(),
     help="Another model curve on the plot (repeatable), e.g. roll or slide/physics.",
 )
-@click.option("--csv", "as_csv", is_flag=True, help="Print the per-setting table as CSV.")
+@click.option(
+    "--format",
+    "fmt",
+    type=click.Choice(REPORT_FORMATS),
+    default="text",
+    show_default=True,
+    help="The table as text, Markdown (md), LaTeX, CSV or JSON; md and latex carry units and n.",
+)
+@click.option("--csv", "as_csv", is_flag=True, help="Same as --format csv.")
 @json_option
 @click.option(
     "--plot",
     type=click.Path(dir_okay=False, writable=True, path_type=Path),
-    metavar="FILE.png",
+    metavar="FILE.png|FILE.pdf",
     help="Draw the essay's Graph 4 for this session: shots, means with error bars, model curves.",
 )
+@click.option(
+    "--bundle",
+    type=click.Path(file_okay=False, path_type=Path),
+    metavar="DIR",
+    help="Write what a lab report needs into DIR: table (CSV, Markdown), Graph 4 (PNG, PDF), "
+    "calibration, raw shots, a README.",
+)
+@click.option("--title", help="Graph 4's title.")
+@click.option("--size", type=FigureSize(), help="Graph 4's size in inches, WIDTHxHEIGHT (default 10x7).")
+@click.option("--dpi", type=click.IntRange(50, 600), help="Graph 4's PNG resolution (default 130).")
 @db_option
 @pass_options
-def report(options, name, sim_options, compare, as_csv, plot, db):
+def report(options, name, sim_options, compare, fmt, as_csv, plot, bundle, title, size, dpi, db):
     """Per setting: mean spin and distance, (max-min)/2 and standard deviation, model, residual.
 
     The model is evaluated at each setting's mean measured spin (as Graph 4 plots the points
@@ -542,35 +619,95 @@ def report(options, name, sim_options, compare, as_csv, plot, db):
       rig session import --essay essay && rig report essay      the essay's Table 4
       rig report essay --profile physics --model roll
       rig report sweep --plot graph4.png --compare slide/physics --compare roll
-      rig report sweep --json
+      rig report sweep --format latex > table4.tex
+      rig report sweep --bundle sweep-report/                  everything to hand in
     """
     import spinrig.host.experiment.report as rep
 
-    if as_csv and options.json:
-        raise click.UsageError("choose one of --csv and --json")
+    chosen = {f for f, on in (("csv", as_csv), ("json", options.json)) if on}
+    if fmt != "text":
+        chosen.add(fmt)
+    if len(chosen) > 1:
+        raise click.UsageError(f"choose one output format, not {' and '.join(sorted(chosen))}")
+    fmt = chosen.pop() if chosen else "text"
     with ShotLog(db, create=False) as log:
         s = log.session(name)
         shots = rep.measured_shots(log, s)
+        export = _export(log, s) if bundle else None
     with simulation_errors():
         rows = rep.with_predictions(rep.summarise(shots), sim_options)
         per_shot = rep.shot_rms(shots, sim_options)
+        curves = [(rep.model_label(sim_options), sim_options)]
+        curves += [
+            (rep.model_label(o), o)
+            for o in (SimOptions(model=m, aero=sim_options.aero, profile=p or sim_options.profile) for m, p in compare)
+        ]
+
+        def draw(path):
+            return rep.plot_graph4(path, s, rows, shots, curves, title=title, size=size, dpi=dpi)
+
         if plot:
-            curves = [(rep.model_label(sim_options), sim_options)]
-            curves += [
-                (rep.model_label(o), o)
-                for o in (
-                    SimOptions(model=m, aero=sim_options.aero, profile=p or sim_options.profile) for m, p in compare
-                )
-            ]
-            rep.plot_graph4(plot, s, rows, shots, curves)
-    if options.json:
+            draw(plot)
+        if bundle:
+            written = _bundle(bundle, s, rows, sim_options, draw, export, db)
+    table_title = (
+        f"Session {s.name}: distance to the second bounce per spin setting, model {rep.model_label(sim_options)}"
+    )
+    if fmt == "json":
         emit_json(rep.as_records(rows))
-    elif as_csv:
+    elif fmt == "csv":
         click.echo(rep.as_csv(rows), nl=False)
+    elif fmt in ("md", "latex"):
+        import spinrig.host.experiment.lab_report as lab
+
+        click.echo((lab.as_markdown if fmt == "md" else lab.as_latex)(table_title, rows), nl=False)
     else:
         click.echo(rep.as_text(s, rows, sim_options, len(shots), per_shot))
+    to_stderr = fmt != "text"
     if plot:
-        click.echo(f"plot: {plot}", err=as_csv or options.json)
+        click.echo(f"plot: {plot}", err=to_stderr)
+    if bundle:
+        click.echo(f"bundle: {plural(len(written), 'file')} in {bundle} (see {bundle / 'README.md'})", err=to_stderr)
+
+
+def _export(log, s):
+    from spinrig.host.experiment.session_files import session_document, shots_csv
+
+    return shots_csv(log, s), session_document(log, s)
+
+
+def _bundle(folder, s, rows, sim_options, draw, export, db):
+    """report --bundle: the files, with the calibration of the built-in `rig` profile's fit when the data determine it."""
+    import spinrig.host.experiment.calibrate as cal
+    import spinrig.host.experiment.lab_report as lab
+    import spinrig.host.experiment.report as rep
+    from spinrig.sim import FitError
+
+    if folder.exists() and not folder.is_dir():
+        raise errors.BadInput(f"--bundle {folder}: a file of that name exists: give a folder")
+    with ShotLog(db, create=False) as log:
+        try:
+            result = cal.fit_session(
+                log, s, RIG_FIT, model="slide", aero="stepanek", base_profile="physics", overrides={}
+            )
+            calibration = cal.as_text(s, result), cal.as_record(s, result)
+        except FitError as exc:
+            calibration = None, f"`rig calibrate {s.name}` refused to fit: {exc}"
+    try:
+        return lab.write_bundle(
+            folder,
+            session=s,
+            rows=rows,
+            table_title=f"Session {s.name}: distance to the second bounce per spin setting",
+            model=rep.model_label(sim_options),
+            plot=draw,
+            export=export,
+            calibration=calibration,
+        )
+    except OSError as exc:
+        raise errors.BadInput(
+            f"--bundle {folder}: cannot write there ({exc.strerror}): choose another folder"
+        ) from None
 
 
 @click.command("calibrate")
@@ -656,7 +793,7 @@ def calibrate(options, name, fit_names, model, aero, base_profile, assignments, 
     if options.json:
         emit_json({**cal.as_record(s, result), "saved_profile": str(saved) if saved else None})
         return
-    click.echo(cal.as_text(s, result))
+    click.echo(wrap(cal.as_text(s, result)))
     if saved:
         hint = "" if aero == DEFAULT_AERO else f" --aero {aero}"
         verb = "replaced the earlier" if replacing else "saved"

@@ -55,19 +55,40 @@ class SpinHz(click.ParamType):
         return spin
 
 
+class SpinList(click.ParamType):
+    """Comma-separated spin settings in Hz, each checked like `rig spin HZ` (-16..16)."""
+
+    name = "HZ,HZ,..."
+
+    def __init__(self, repeat_hint=""):
+        self.repeat_hint = repeat_hint
+
+    def convert(self, value, param, ctx):
+        if isinstance(value, (list, tuple)):
+            return list(value)
+        parts = [p.strip() for p in str(value).split(",")]
+        if not all(parts):
+            self.fail(f"{value!r}: give spins separated by commas, e.g. -12,-7,0,7,12", param, ctx)
+        spins = [float(SpinHz().convert(p, param, ctx)) for p in parts]
+        if len(set(spins)) != len(spins):
+            self.fail(f"{value!r} lists a spin twice: list each once{self.repeat_hint}", param, ctx)
+        return spins
+
+
 class Distance(click.ParamType):
-    """A positive distance in metres."""
+    """A distance in the one notation of the whole tool: 3.3, 3,3, 330cm, 3300mm, px:P/ruler:R (measure.py)."""
 
     name = "METRES"
 
     def convert(self, value, param, ctx):
+        from spinrig.host.experiment.measure import EntryError, parse_distance
+
+        if isinstance(value, (int, float)):
+            value = repr(float(value))
         try:
-            distance = _number(value)
-        except (TypeError, ValueError):
-            self.fail(f"distance must be a number of metres, got {value!r}", param, ctx)
-        if distance <= 0:
-            self.fail(f"distance must be positive (metres), got {value}", param, ctx)
-        return distance
+            return parse_distance(str(value))
+        except EntryError as exc:
+            self.fail(str(exc), param, ctx)
 
 
 class Assignment(click.ParamType):

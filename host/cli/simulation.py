@@ -7,10 +7,11 @@ import textwrap
 
 import click
 
+from spinrig.host.base.text import wrap
 from spinrig.host.cli.exitcodes import simulation_errors
 from spinrig.host.cli.main import json_flag, pass_options
-from spinrig.host.cli.params import SignedArgsCommand
-from spinrig.host.cli.sim_options import DISTANCE_M, SPIN_HZ, model_options
+from spinrig.host.cli.params import SESSION, SignedArgsCommand, db_option
+from spinrig.host.cli.sim_options import DISTANCE_M, SPIN_HZ, SpinList, model_options
 from spinrig.host.device.replies import SPIN_LIMIT_HZ
 from spinrig.sim.aero import DEFAULT_AERO
 from spinrig.sim.params import sense
@@ -37,7 +38,7 @@ def _spread_text(u):
 
 
 @click.command(cls=SignedArgsCommand)
-@click.argument("spin", metavar="HZ", type=SPIN_HZ)
+@click.argument("spins", metavar="HZ[,HZ...]", type=SpinList())
 @model_options
 @click.option(
     "--uncertainty",
@@ -49,15 +50,15 @@ def _spread_text(u):
     "-n", "--samples", type=click.IntRange(10, 100_000), default=1000, show_default=True, help="Monte Carlo samples."
 )
 @click.option("--seed", type=int, help="Monte Carlo seed (repeatable results).")
-@json_flag("Print one JSON object.")
+@json_flag("Print one JSON object (a list of them for several spins).")
 @click.option(
     "--plot",
     type=click.Path(dir_okay=False, writable=True),
     metavar="FILE.png",
-    help="Also draw the flight into a PNG.",
+    help="Also draw the flight into a PNG (or PDF); several spins share one figure.",
 )
 @pass_options
-def predict(options, spin, sim_options, method, samples, seed, plot):
+def predict(options, spins, sim_options, method, samples, seed, plot):
     """Predict where the ball lands at its second bounce, launched with spin HZ (−16..16, negative = backspin).
 
     \b
@@ -65,40 +66,50 @@ def predict(options, spin, sim_options, method, samples, seed, plot):
       rig predict -10                         rig profile (fitted to the essay's rig), slide law
       rig predict 10 --profile physics --model roll --set mu=0.5
       rig predict 12 --uncertainty mc --json
+      rig predict -10,0,10 --plot flight.png  three spins in one figure
     """
     from spinrig import sim
 
     with simulation_errors():
-        result = sim.predict(spin, trajectory=True, **sim_options.kwargs())
-        spread = sim.uncertainty(spin, method=method, n=samples, seed=seed, **sim_options.kwargs()) if method else None
+        results = [sim.predict(spin, trajectory=True, **sim_options.kwargs()) for spin in spins]
+        spreads = [
+            sim.uncertainty(spin, method=method, n=samples, seed=seed, **sim_options.kwargs()) if method else None
+            for spin in spins
+        ]
         if plot:
             from spinrig.sim.plots import plot_trajectory
 
-            plot_trajectory(result, plot, spread=spread)
+            plot_trajectory(results, plot, spread=spreads if method else None)
     if options.json:
-        doc = result.to_dict()
-        if spread is not None:
-            doc["uncertainty"] = spread.to_dict()
-        click.echo(json.dumps(doc))
+        docs = []
+        for result, spread in zip(results, spreads):
+            doc = result.to_dict()
+            if spread is not None:
+                doc["uncertainty"] = spread.to_dict()
+            docs.append(doc)
+        click.echo(json.dumps(docs[0] if len(docs) == 1 else docs))
         return
     from spinrig.sim.picture import render_trajectory
 
-    v = result.bounce_velocity
-    click.echo(sim_options.spin_heading(spin))
-    rows = (
-        ("2nd bounce at", f"{result.distance_m:.3f} m{_spread_text(spread)}"),
-        (
-            "1st bounce at",
-            f"{result.first_bounce_m:.3f} m   after {result.flight_times_s[0]:.3f} s, "
-            f"then {result.flight_times_s[1]:.3f} s to the 2nd",
-        ),
-        ("bounce velocity", f"({v.vx_in:.2f}, {v.vy_in:+.2f}) → ({v.vx_out:.2f}, {v.vy_out:+.2f}) m/s"),
-        ("spin after it", f"{result.spin_after_bounce_hz:+.1f} Hz ({sense(result.spin_after_bounce_hz)})"),
-        ("model check", _model_check(sim_options)),
-    )
-    for label, value in rows if rows[-1][1] else rows[:-1]:
-        click.echo(f"  {label:<16}{value}")
-    click.echo(render_trajectory(result))
+    for n, (spin, result, spread) in enumerate(zip(spins, results, spreads)):
+        if n:
+            click.echo("")
+        v = result.bounce_velocity
+        click.echo(sim_options.spin_heading(spin))
+        rows = (
+            ("2nd bounce at", f"{result.distance_m:.3f} m{_spread_text(spread)}"),
+            (
+                "1st bounce at",
+                f"{result.first_bounce_m:.3f} m   after {result.flight_times_s[0]:.3f} s, "
+                f"then {result.flight_times_s[1]:.3f} s to the 2nd",
+            ),
+            ("bounce velocity", f"({v.vx_in:.2f}, {v.vy_in:+.2f}) → ({v.vx_out:.2f}, {v.vy_out:+.2f}) m/s"),
+            ("spin after it", f"{result.spin_after_bounce_hz:+.1f} Hz ({sense(result.spin_after_bounce_hz)})"),
+            ("model check", _model_check(sim_options)),
+        )
+        for label, value in rows if rows[-1][1] else rows[:-1]:
+            click.echo(wrap(f"  {label:<16}{value}", indent=" " * 18))
+        click.echo(render_trajectory(result))
     if plot:
         click.echo(f"plot: {plot}")
 
@@ -155,6 +166,13 @@ def _emit(rows, flat, as_json, as_csv, text):
     is_flag=True,
     help="Put the essay's measurements (Table 4) beside every model, with residuals and RMS.",
 )
+@click.option(
+    "--session",
+    "session_name",
+    type=SESSION,
+    help="With --measured: a session's per-setting means from the shot log instead of the essay's.",
+)
+@db_option
 @click.option("--uncertainty", "method", type=UNCERTAINTY, help="Add min/max (minmax) or sd/95 % (mc) columns.")
 @click.option("--csv", "as_csv", is_flag=True, help="Print CSV.")
 @json_flag("Print one JSON list.")
@@ -165,26 +183,34 @@ def _emit(rows, flat, as_json, as_csv, text):
     help="Draw distance vs spin (with --measured: the essay's Graph 4 with every model).",
 )
 @pass_options
-def table(options, start, stop, step, sim_options, measured, method, as_csv, plot):
+def table(options, start, stop, step, sim_options, measured, session_name, db, method, as_csv, plot):
     """Distance to the second bounce for a range of spins (the essay's Table 1), or beside Table 4.
 
     \b
     Examples:
       rig table --model essay                 the essay's Table 1, 10 Hz jump included
       rig table --measured --plot graph4.png  every model against the measurements
+      rig table --measured --session sweep    every model against your own session
       rig table --from -12 --to 12 --step 1 --uncertainty minmax --csv
     """
     as_json = options.json
     if as_csv and as_json:
         raise click.BadParameter("choose one of --csv and --json", param_hint="'--csv'")
+    if session_name and not measured:
+        raise click.BadParameter(
+            "--session goes with --measured: rig table --measured --session NAME", param_hint="'--session'"
+        )
+    means, whose = _measurements(session_name, db) if measured else (None, None)
     with simulation_errors():
         if measured:
-            rows, flat, text = _measured_rows(sim_options)
+            rows, flat, text = _measured_rows(sim_options, means, whose)
         else:
             rows, text = _model_rows(_spins(start, stop, step), sim_options, method)
             flat = rows
         if plot:
-            _plot_table(plot, start, stop, sim_options, measured, band=_band(rows, method) if not measured else None)
+            _plot_table(
+                plot, start, stop, sim_options, means, whose, band=_band(rows, method) if not measured else None
+            )
     _emit(rows, flat, as_json, as_csv, text)
     if plot and not as_json:
         click.echo(f"plot: {plot}", err=as_csv)
@@ -222,14 +248,30 @@ def _model_rows(spins, sim_options, method):
     return rows, text
 
 
-def _measured_rows(sim_options):
-    """Table 4 beside every model with the chosen profile; residual = measured - model."""
+def _measurements(session_name, db):
+    """(per-setting means, whose they are): a session's from the shot log, else the essay's Table 4."""
+    if session_name is None:
+        from spinrig.sim.datasets import essay_table4
+
+        return essay_table4(), "Essay Table 4"
+    import spinrig.host.experiment.report as rep
+    from spinrig.host.experiment.shotlog import ShotLog
+
+    with ShotLog(db, create=False) as log:
+        return rep.summarise(rep.measured_shots(log, log.session(session_name))), f"Session {session_name}"
+
+
+def _plus_minus(value, spec, width):
+    """`±0.25` in `spec`, or blanks as wide where a single shot gives no spread."""
+    return f"±{value:{spec}}" if value is not None else " " * (width + 1)
+
+
+def _measured_rows(sim_options, table4, whose):
+    """Measured means (Table 4 or a session's) beside every model with the chosen profile; residual = measured - model."""
     import numpy as np
 
     from spinrig import sim
-    from spinrig.sim.datasets import essay_table4
 
-    table4 = essay_table4()
     spins = np.array([m.spin_hz for m in table4])
     chosen = sim_options.resolved_model()
     options = {k: v for k, v in sim_options.kwargs().items() if k != "model"}
@@ -260,7 +302,7 @@ def _measured_rows(sim_options):
     def text():
         width = 16
         lines = [
-            f"Essay Table 4 (measured) beside every model · aero {sim_options.aero} · profile "
+            f"{whose} (measured) beside every model · aero {sim_options.aero} · profile "
             f"{sim_options.profile}; residual = measured − model",
             f"{'spin (Hz)':>13} {'measured (m)':>14} " + "".join(f"{name:>{width}}" for name in MODELS),
             f"{'':>13} {'':>14} " + "".join(f"{'model  resid':>{width}}" for _ in MODELS),
@@ -270,8 +312,8 @@ def _measured_rows(sim_options):
                 f"{r['models'][n]['distance_m']:>9.3f} {r['models'][n]['residual_m']:+6.3f}" for n in MODELS
             )
             lines.append(
-                f"{r['spin_hz']:>7.2f}±{r['spin_unc_hz']:<5.2f} {r['measured_m']:>8.3f}±{r['measured_unc_m']:.3f} "
-                + cells
+                f"{r['spin_hz']:>7.2f}{_plus_minus(r['spin_unc_hz'], '<5.2f', 5)} {r['measured_m']:>8.3f}"
+                f"{_plus_minus(r['measured_unc_m'], '.3f', 5)}" + cells
             )
         lines.append(f"{'RMS (m)':>13} {'':>14} " + "".join(f"{rms[n]:>{width}.3f}" for n in MODELS))
         lines.append("essay: the essay's program with its own constants.")
@@ -336,9 +378,8 @@ def _band(rows, method):
     )
 
 
-def _plot_table(path, start, stop, sim_options, measured, band=None):
+def _plot_table(path, start, stop, sim_options, measured, whose, band=None):
     from spinrig import sim
-    from spinrig.sim.datasets import essay_table4
     from spinrig.sim.plots import plot_graph4
 
     spins = _spins(start, stop, PLOT_STEP_HZ)
@@ -351,9 +392,10 @@ def _plot_table(path, start, stop, sim_options, measured, band=None):
     plot_graph4(
         curves,
         path,
-        measured=essay_table4() if measured else None,
+        measured=measured,
+        measured_label=whose.lower() if measured else None,
         band=band,
-        title="Distance to the second bounce: the essay's measurements and the models" if measured else None,
+        title=f"Distance to the second bounce: {whose.lower()} and the models" if measured else None,
     )
 
 

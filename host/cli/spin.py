@@ -7,7 +7,7 @@ import click
 import spinrig.host.experiment.forecast as fc
 from spinrig.host.base.errors import BadInput, NotReadyInTime
 from spinrig.host.cli.main import json_option, pass_options
-from spinrig.host.cli.output import Progress, emit_json
+from spinrig.host.cli.output import Progress, emit_json, wrap
 from spinrig.host.cli.params import Seconds, SignedArgsCommand
 from spinrig.host.cli.sim_options import SPIN_HZ, model_options
 from spinrig.host.device.spinning import OPEN_LOOP_NOTE, latched_problem, mean_spin_hz, spin_up, stopped_by_itself
@@ -67,7 +67,7 @@ class SpinRun:
     def say(self, text):
         if not self.options.json:
             self.progress.done()
-            click.echo(text)
+            click.echo(wrap(text))
 
     def spin_up(self):
         """(SpinUp, Forecast at the measured spin); NotReadyInTime (exit 3) after the timeout."""
@@ -150,7 +150,7 @@ def spin(options, hz, sim_options, until_ready, timeout, hold):
     before = fc.forecast(hz, sim_options)
     if not options.json:
         click.echo(sim_options.spin_heading(hz))
-        click.echo(f"predicted: {before.line()}")
+        click.echo(wrap(f"predicted: {before.line()}"))
         click.echo(fc.picture(before.prediction))
     with options.connect() as rig:
         run = SpinRun(rig, options, hz, sim_options, timeout)

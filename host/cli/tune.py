@@ -38,7 +38,7 @@ class Recorder:
     def __init__(self, rig):
         self.rig = rig
 
-    def record(self, seconds, progress=None, label=""):
+    def record(self, seconds, progress=None, label="", after=""):
         samples = []
         deadline = time.monotonic() + seconds
         while (remaining := deadline - time.monotonic()) > 0:
@@ -59,7 +59,7 @@ class Recorder:
                 )
                 if progress:
                     a, b = samples[-1].hz
-                    progress.update(f"{label}  A {a:+6.2f} Hz  B {b:+6.2f} Hz")
+                    progress.update(f"{label}  A {a:+6.2f} Hz  B {b:+6.2f} Hz  {after}".rstrip())
         if not samples:
             raise DeviceFault("no telemetry from the rig while tuning: check `rig config get tel_ms`")
         return samples
@@ -82,6 +82,8 @@ class Tuner:
         self.rig, self.levels, self.settle_s, self.progress = rig, levels, settle_s, progress
         self.recorder = Recorder(rig)
         self.max_hz = mhz_to_hz(rig.config_get("max_mhz")) * SPEED_MARGIN
+        self.total_levels = len(levels) * len(DIRECTIONS)
+        self.levels_begun = 0  # over both directions, for "level 3/10" on the live line
 
     def drive(self, duty):
         for index in range(len(MOTORS)):
@@ -104,7 +106,7 @@ class Tuner:
         previous, recorded = None, []
         deadline = time.monotonic() + self.settle_s
         while True:
-            chunk = self.recorder.record(SETTLE_CHUNK_S, self.progress, label)
+            chunk = self.recorder.record(SETTLE_CHUNK_S, self.progress, label, self._time_left(deadline))
             recorded += chunk
             means = [tuning.steady_mean([s.hz[i] for s in chunk], tail_fraction=1.0)[0] for i in range(len(MOTORS))]
             settled = previous is not None and all(
@@ -113,6 +115,11 @@ class Tuner:
             if settled or time.monotonic() >= deadline:
                 return [abs(m) for m in means], recorded
             previous = means
+
+    def _time_left(self, deadline):
+        """The most the measurement can still take: this level's settling plus every level to come."""
+        later = (self.total_levels - self.levels_begun) * self.settle_s
+        return f"at most {max(0.0, deadline - time.monotonic()) + later:.0f} s left"
 
     def run_direction(self, name, sign):
         """From rest up through the levels; the rises between levels are the step responses.
@@ -127,13 +134,17 @@ class Tuner:
         done_levels, rises = [], []
         for level in self.levels:
             self.drive(sign * level)
-            speeds, recorded = self.settle(f"{name}: {sign * level:+d} ‰")
+            self.levels_begun += 1
+            speeds, recorded = self.settle(
+                f"level {self.levels_begun}/{self.total_levels} ({name} {sign * level:+d} ‰)"
+            )
             if done_levels:
                 rises += recorded
             for motor, speed in zip(MOTORS, speeds):
                 steady[motor].append(speed)
             done_levels.append(level)
             if max(speeds) > self.max_hz:
+                self.levels_begun += len(self.levels) - len(done_levels)  # the levels left out
                 break
         step = {m: ([s.duty[i] for s in rises], [s.hz[i] for s in rises]) for i, m in enumerate(MOTORS)}
         return DirectionRun(name, done_levels, steady, step)

@@ -1,4 +1,8 @@
-"""Operator key input: single key presses on a terminal (cbreak, always restored), lines from a pipe."""
+"""Operator key input: single key presses on a terminal (cbreak, always restored), lines from a pipe.
+
+A POSIX terminal is put in cbreak mode with termios/tty; a Windows console gives single keys as
+it is (msvcrt, in host/base/lines.py). Each OS's module is imported only there.
+"""
 
 import os
 import sys
@@ -26,7 +30,7 @@ class KeyReader:
         self._saved_mode = None
 
     def __enter__(self):
-        if self.is_tty:
+        if self.is_tty and sys.platform != "win32":
             import termios  # POSIX only: a terminal's line discipline
             import tty
 
@@ -67,10 +71,17 @@ class KeyReader:
 
         Lines from a pipe are a script written in advance: they are kept.
         """
-        if self.is_tty:
+        if not self.is_tty:
+            return
+        self.input.discard()
+        if sys.platform == "win32":
+            import msvcrt
+
+            while msvcrt.kbhit():
+                msvcrt.getwch()
+        else:
             import termios
 
-            self.input.discard()
             termios.tcflush(self.fd, termios.TCIFLUSH)
 
 

@@ -70,9 +70,10 @@ def default_eeprom_path(ppr: int = DEFAULT_PPR) -> Path:
     """Where `emu://` keeps the EEPROM of the emulated rig with `ppr` encoder pulses per turn
     between runs (XDG cache dir): one file per encoder fitting, since each is a rig of its own
     (emu-eeprom.bin for the default 20 ppr, emu-eeprom-ppr0.bin without encoders, ...)."""
-    cache = os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache"
+    from spinrig.host.base.folders import cache_dir
+
     name = "emu-eeprom.bin" if ppr == DEFAULT_PPR else f"emu-eeprom-ppr{ppr}.bin"
-    return Path(cache) / "spinrig" / name
+    return cache_dir() / name
 
 
 def register() -> None:
@@ -178,6 +179,9 @@ class Emulator:
             text=True,
             bufsize=1,
             close_fds=True,
+            # its own session: the terminal's Ctrl-C goes to `rig`, which stops the motors over
+            # the link and then ends the emulator, instead of killing the rig under it
+            start_new_session=os.name == "posix",
         )
         self._finalizer = weakref.finalize(self, _kill, self._proc)
         for target in (self._read_stdout, self._read_stderr):

@@ -105,7 +105,9 @@ def per_setting(result) -> list[dict]:
 
 
 def as_text(session: Session, result) -> str:
+    from spinrig.host.base.digits import with_uncertainty
     from spinrig.host.base.text import table
+    from spinrig.sim.params import PARAMETERS
 
     names = list(result.names)
     width = max(len(n) for n in names)
@@ -115,7 +117,8 @@ def as_text(session: Session, result) -> str:
         "",
     ]
     for name in names:
-        lines.append(f"  {name:<{width}}  {result.values[name]:.5g}  ± {result.standard_errors[name]:.2g}")
+        value = with_uncertainty(result.values[name], result.standard_errors[name], PARAMETERS[name].unit)
+        lines.append(f"  {name:<{width}}  {value}")
     if len(names) > 1:
         lines += ["", "  correlation"]
         lines += [

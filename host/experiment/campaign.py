@@ -12,7 +12,6 @@ Order modes:
 from __future__ import annotations
 
 import contextlib
-import fcntl
 import os
 import random
 from dataclasses import dataclass
@@ -91,6 +90,8 @@ def run_lock(db_path: Path, session_name: str):
     An flock on a file beside the log: the kernel releases it when the holder exits, however it
     exits (kill -9 included), so a crashed run never blocks the next one.
     """
+    import fcntl  # POSIX only: imported here so that every other command runs on Windows too
+
     path = Path(db_path).with_name(f".{Path(db_path).name}.{session_name}.run-lock")
     with open(path, "a+") as handle:
         try:
@@ -118,7 +119,7 @@ def _num(value, fmt):
 
 def describe_session(session: Session, prog: Progress, shots: list[ShotRecord]) -> str:
     """`rig session show`: the header, then every record in the order it was made."""
-    from spinrig.host.base.text import plural, table
+    from spinrig.host.base.text import plural, table, wrap
 
     seeded = f" (seed {session.seed})" if session.seed is not None else ""
     lines = [
@@ -131,7 +132,7 @@ def describe_session(session: Session, prog: Progress, shots: list[ShotRecord]) 
     if session.note:
         lines.append(f"  note: {session.note}")
     if not shots:
-        return "\n".join(lines + ["", f"no shots yet: rig session run {session.name}"])
+        return wrap("\n".join(lines + ["", f"no shots yet: rig session run {session.name}"]))
     rows = [
         [
             shot.position + 1,
@@ -164,4 +165,5 @@ def describe_session(session: Session, prog: Progress, shots: list[ShotRecord]) 
         "entry / note",
     ]
     align = [">", ">", ">", "<", ">", "<", ">", ">", ">", ">", "<", "<"]
-    return "\n".join(lines + ["", table(rows, headers, align=align)])
+    # on a narrow terminal the motor speeds, the prediction and the time go first
+    return "\n".join([wrap("\n".join(lines)), "", table(rows, headers, align=align, optional=(8, 9, 10))])

@@ -15,8 +15,11 @@ length `ruler_m` spans R pixels, the distance spans P pixels, so distance = P / 
 
 Entry notation at the `session run` prompts (case-insensitive, spaces ignored):
 
-    distance      3.31   3.31m   331cm   px:1490/ruler:45   (ruler length from --ruler-m)
-    spin          -9.6   -9.6hz  frames:24   frames:6x4   240/24
+    distance      3.31   3,31   3.31m   331cm   3310mm   px:1490/ruler:45   (ruler length from --ruler-m)
+    spin          -9.6   -9,6   -9.6hz  frames:24   frames:6x4   240/24
+
+A decimal comma is read as a decimal point in these single values (`3,31` is 3.31 m); lists
+such as `--spins -12,-7,0` keep the comma as their separator, so no list takes one.
 
 `frames:N` is one revolution in N frames at --fps; `frames:6x4` is the essay's count, 6 frames
 per quarter turn times 4; `240/24` is fps / frames written out. A frame count gives the spin's
@@ -61,7 +64,12 @@ def distance_from_pixels(pixels: float, ruler_pixels: float, ruler_m: float = DE
     return pixels / ruler_pixels * ruler_m
 
 
+_DECIMAL_COMMA = re.compile(r"([-+]?\d*),(\d+)")
+
+
 def _number(text: str, what: str) -> float:
+    if match := _DECIMAL_COMMA.fullmatch(text):
+        text = f"{match[1]}.{match[2]}"
     try:
         value = float(text)
     except ValueError:

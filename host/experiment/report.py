@@ -19,6 +19,7 @@ from decimal import ROUND_HALF_UP, Decimal
 from pathlib import Path
 
 from spinrig.host.base.errors import ShotLogError
+from spinrig.host.base.text import plural
 from spinrig.host.device.replies import SPIN_LIMIT_HZ
 from spinrig.host.experiment.shotlog import Session, ShotLog, ShotRecord
 from spinrig.sim.aero import DEFAULT_AERO
@@ -147,7 +148,7 @@ def as_records(rows: list[SettingSummary]) -> list[dict]:
 
 
 def as_text(session: Session, rows: list[SettingSummary], sim_options, n_shots: int, per_shot_rms: float) -> str:
-    from spinrig.host.base.text import plural, table
+    from spinrig.host.base.text import table, wrap
 
     first = any(r.first_bounce_m is not None for r in rows)
     cells = [
@@ -161,26 +162,31 @@ def as_text(session: Session, rows: list[SettingSummary], sim_options, n_shots: 
             fixed(r.distance_unc_m, 3),
             fixed(r.distance_std_m, 3),
         ]
-        + ([fixed(r.first_bounce_m, 3)] if first else [])
+        + ([fixed(r.first_bounce_m, 3), r.first_bounce_n] if first else [])
         + [fixed(r.predicted_m, 3), fixed(r.residual_m, 3, sign=True)]
         for r in rows
     ]
     headers = (
         ["set Hz", "n", "spin Hz", "± Hz", "std Hz", "dist m", "± m", "std m"]
-        + (["1st m"] if first else [])
+        + (["1st m", "1st n"] if first else [])
         + ["model m", "resid m"]
     )
     setting_rms = rms(r.residual_m for r in rows)
     return "\n".join(
         [
-            f"session {session.name}: {plural(n_shots, 'measured shot')} at {plural(len(rows), 'setting')}; "
-            f"{sim_options.heading()} at each setting's mean measured spin",
-            "± = (max - min) / 2 as in the essay's Table 4; std = sample standard deviation (blank for one shot)",
+            wrap(
+                f"session {session.name}: {plural(n_shots, 'measured shot')} at {plural(len(rows), 'setting')}; "
+                f"{sim_options.heading()} at each setting's mean measured spin\n"
+                "± = (max - min) / 2 as in the essay's Table 4; std = sample standard deviation (blank for one shot); "
+                "n = shots behind spin and distance, 1st n = shots whose 1st bounce was measured"
+            ),
             "",
             table(cells, headers, align=[">"] * len(headers)),
             "",
-            f"RMS residual {fixed(setting_rms, 3)} m over {plural(len(rows), 'setting')} "
-            f"({fixed(per_shot_rms, 3)} m over {plural(n_shots, 'shot')} at their own measured spin)",
+            wrap(
+                f"RMS residual {fixed(setting_rms, 3)} m over {plural(len(rows), 'setting')} "
+                f"({fixed(per_shot_rms, 3)} m over {plural(n_shots, 'shot')} at their own measured spin)"
+            ),
         ]
     )
 
@@ -199,11 +205,53 @@ def as_csv(rows: list[SettingSummary]) -> str:
 # ------------------------------------------------------------------------------------ Graph 4
 
 CURVE_SPINS = (-SPIN_LIMIT_HZ, SPIN_LIMIT_HZ, 0.25)
+BAND_STEP_HZ = 1.0  # the model's spread is smooth in spin: a coarser grid draws the same band
 
 
-def plot_graph4(path, session: Session, rows: list[SettingSummary], shots: list[ShotRecord], curves: list) -> Path:
+def model_band(sim_options):
+    """(spins, low, high, label): the minmax spread of the model from its parameters' ±, or None
+    where the profile gives no ± (the essay model, a profile without uncertainties)."""
+    import numpy as np
+
+    from spinrig.sim import uncertainty
+
+    start, stop, _ = CURVE_SPINS
+    spins = np.arange(start, stop + BAND_STEP_HZ / 2, BAND_STEP_HZ)
+    try:
+        spreads = [uncertainty(float(s), method="minmax", **sim_options.kwargs()) for s in spins]
+    except ValueError:
+        return None
+    if not any(u.max_m > u.min_m for u in spreads):
+        return None
+    return spins, [u.min_m for u in spreads], [u.max_m for u in spreads], "model's spread (minmax of the parameters' ±)"
+
+
+def graph4_caption(rows: list[SettingSummary], band) -> str:
+    singles = sum(1 for r in rows if r.n == 1)
+    text = (
+        "Error bars: (max - min)/2 of each setting's trials, in spin and in distance (the essay's uncertainty); "
+        "small dots: single shots."
+    )
+    if singles:
+        text += f" {plural(singles, 'setting')} with one shot: no bar."
+    if band is not None:
+        text += " Shaded: the model's spread from its parameters' uncertainties."
+    return text + " Lower panel: residual = measured mean - model at the setting's mean measured spin."
+
+
+def plot_graph4(
+    path,
+    session: Session,
+    rows: list[SettingSummary],
+    shots: list[ShotRecord],
+    curves: list,
+    title=None,
+    size=None,
+    dpi=None,
+) -> Path:
     """The essay's Graph 4 for a session (spinrig.sim.plots draws it): every shot (faint), each
-    setting's mean with its (max - min)/2 error bars, and one curve per (label, SimOptions)."""
+    setting's mean with its (max - min)/2 error bars, one curve per (label, SimOptions), the
+    first model's spread shaded, a residual panel, and a caption saying what the bars are."""
     import numpy as np
 
     from spinrig.sim.plots import plot_graph4 as draw
@@ -211,12 +259,17 @@ def plot_graph4(path, session: Session, rows: list[SettingSummary], shots: list[
     start, stop, step = CURVE_SPINS
     spins = np.arange(start, stop + step / 2, step)
     drawn = {label: (spins, model_distances(spins, sim_options)) for label, sim_options in curves}
+    band = model_band(curves[0][1])
     draw(
         drawn,
         path,
         measured=rows,
         shots=shots,
         measured_label=f"session {session.name}",
-        title=f"Session {session.name}: {len(shots)} shots at {len(rows)} settings (small dots: single shots)",
+        title=title or f"Session {session.name}: {len(shots)} shots at {len(rows)} settings",
+        band=band,
+        caption=graph4_caption(rows, band),
+        size=size or (10, 7),
+        dpi=dpi or 130,
     )
     return Path(path)

@@ -11,6 +11,7 @@ first on the next run: its SHOT record is already in the log.
 from __future__ import annotations
 
 import math
+import re
 import sys
 import time
 from dataclasses import dataclass
@@ -110,6 +111,9 @@ class RunSettings:
     ruler_m: float = DEFAULT_RULER_M
     ask_first_bounce: bool = True
     include_skipped: bool = False
+
+
+_PLAIN_NUMBER = re.compile(r"[-+]?(\d+\.?\d*|\.\d+)")
 
 
 def _finite(value):
@@ -344,6 +348,7 @@ class CampaignRun:
             distance, entry = self._ask(
                 "distance to the 2nd bounce [3.31 | 331cm | px:P/ruler:R]",
                 lambda t: parse_distance(t, ruler_m=self.settings.ruler_m),
+                echo="{:.3f} m",
             )
             first = None
             if self.settings.ask_first_bounce:
@@ -351,6 +356,7 @@ class CampaignRun:
                     "1st bounce [3.31 | 331cm | px:P/ruler:R, Enter = not measured]",
                     lambda t: self._first_bounce(t, distance),
                     optional=True,
+                    echo="{:.3f} m",
                 )
                 entry += f"; 1st {first_entry}" if first is not None else ""
             default = f"Enter = motors {motors:+.2f}" if motors is not None else f"Enter = setting {slot.setting_hz:+g}"
@@ -358,6 +364,7 @@ class CampaignRun:
                 f"measured spin [Hz | frames:24 | frames:6x4 | 240/24, {default}]",
                 lambda t: parse_spin(t, setting_hz=slot.setting_hz, fps=self.settings.fps),
                 optional=True,
+                echo="{:+.2f} Hz",
             )
         except Command as command:
             if command.key == QUIT:
@@ -390,20 +397,27 @@ class CampaignRun:
         b = shot.opened_b_hz if shot.opened_b_hz is not None else shot.motor_b_hz
         return None if a is None or b is None else (a + b) / 2
 
-    @staticmethod
-    def _first_bounce(text, second):
-        value = parse_distance(text, what="1st bounce")
+    def _first_bounce(self, text, second):
+        value = parse_distance(text, ruler_m=self.settings.ruler_m, what="1st bounce")
         if value >= second:
             raise EntryError(f"the 1st bounce ({value:.3f} m) must come before the 2nd ({second:.3f} m)")
         return value
 
-    def _ask(self, question, parse, optional=False):
-        """(value, the text as typed) once `parse` accepts it; refusals say why and ask again."""
+    def _ask(self, question, parse, optional=False, echo="{}"):
+        """(value, the text as typed) once `parse` accepts it; refusals say why and ask again.
+
+        An entry in another notation than the plain number (px:1490/ruler:45, 331cm, frames:24)
+        is echoed back as the value it means, `echo` formatting it, so a slip shows at once.
+        """
         while True:
             text = self.operator.entry(f"{question} (s skip · r redo · q quit): ")
             if optional and text.strip() == "":
                 return None, ""
             try:
-                return parse(text), text.strip()
+                value = parse(text)
             except EntryError as exc:
                 self.screen.ask(f"  refused: {exc}; type it again")
+                continue
+            if not _PLAIN_NUMBER.fullmatch(text.strip()):
+                self.screen.ask(f"  = {echo.format(value)}")
+            return value, text.strip()

@@ -14,6 +14,7 @@ import json
 import math
 from pathlib import Path
 
+from spinrig.host.base.clock import iso_utc
 from spinrig.host.device.replies import SPIN_LIMIT_HZ
 from spinrig.host.experiment.campaign import ORDER_MODES
 from spinrig.host.experiment.measure import MAX_DISTANCE_M, SPIN_RANGE_TEXT
@@ -55,6 +56,16 @@ def session_document(log: ShotLog, session: Session) -> dict:
         "plan": [{"position": s.position, "setting_hz": s.setting_hz, "trial": s.trial} for s in log.plan(session)],
         "shots": [{k: v for k, v in shot.as_dict().items() if k != "id"} for shot in log.shots(session)],
     }
+
+
+def backup_before_delete(log: ShotLog, session: Session) -> Path:
+    """The session as a re-importable JSON file in a `deleted` folder beside the log; its path."""
+    folder = Path(log.path).parent / "deleted"
+    folder.mkdir(parents=True, exist_ok=True)
+    stamp = iso_utc()[:19].replace(":", "").replace("-", "")
+    path = folder / f"{session.name}-{stamp}.json"
+    path.write_text(json.dumps(session_document(log, session), indent=1) + "\n", encoding="utf-8")
+    return path
 
 
 def shots_csv(log: ShotLog, session: Session) -> str:

@@ -14,11 +14,11 @@ Durability rules (why the code looks the way it does):
 from __future__ import annotations
 
 import json
-import os
 import sqlite3
 from dataclasses import asdict, dataclass, fields
 from pathlib import Path
 
+import spinrig.host.base.folders as folders
 from spinrig.host.base.clock import iso_utc
 from spinrig.host.base.errors import ShotLogError
 
@@ -51,9 +51,8 @@ class SessionExists(ShotLogError):
 
 
 def data_dir() -> Path:
-    """$XDG_DATA_HOME/spinrig (default ~/.local/share/spinrig)."""
-    base = os.environ.get("XDG_DATA_HOME") or os.path.join(os.path.expanduser("~"), ".local", "share")
-    return Path(base) / "spinrig"
+    """$XDG_DATA_HOME/spinrig (default ~/.local/share/spinrig) on Linux; the OS's own folder elsewhere."""
+    return folders.data_dir()
 
 
 def default_db_path() -> Path:
@@ -326,6 +325,20 @@ class ShotLog:
         except sqlite3.IntegrityError as exc:
             raise ShotLogError(f"session {name!r} is inconsistent ({exc}): nothing was stored") from None
         return self.session(name)
+
+    def rename_session(self, session: Session, new_name: str) -> Session:
+        if self._session_row(new_name):
+            raise SessionExists(new_name, "choose another name")
+        with self.transaction():
+            self.db.execute("UPDATE sessions SET name = ? WHERE id = ?", (new_name, session.id))
+        return self.session(new_name)
+
+    def delete_session(self, session: Session) -> None:
+        """The session, its plan and every shot record of it, in one transaction."""
+        with self.transaction():
+            self.db.execute("DELETE FROM shots WHERE session_id = ?", (session.id,))
+            self.db.execute("DELETE FROM plan WHERE session_id = ?", (session.id,))
+            self.db.execute("DELETE FROM sessions WHERE id = ?", (session.id,))
 
     def _add_shots(self, session_id: int, name: str, slots: list[Slot], shots: list[dict]) -> None:
         by_key = {(s.setting_hz, s.trial): s for s in slots}

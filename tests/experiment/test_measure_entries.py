@@ -16,10 +16,16 @@ from spinrig.host.experiment.run import COMMAND_KEYS
         ("3310 mm", 3.31),
         ("px:1490/ruler:45", 1490 / 45 * 0.10),
         ("PX:1490/Ruler:45", 1490 / 45 * 0.10),
+        ("3,31", 3.31),
+        ("331,5cm", 3.315),
     ],
 )
 def test_distances_in_metres_units_and_pixels(text, metres):
     assert parse_distance(text) == pytest.approx(metres)
+
+
+def test_a_decimal_comma_is_a_decimal_point_in_a_single_spin():
+    assert parse_spin("-9,6", setting_hz=-10) == pytest.approx(-9.6)
 
 
 def test_pixel_distances_use_the_ruler_length_given():
@@ -31,7 +37,8 @@ def test_pixel_distances_use_the_ruler_length_given():
     [
         ("abc", "not a number"),
         ("", "not a number"),
-        ("3,31", "not a number"),
+        ("3,31,4", "not a number"),
+        ("3,", "not a number"),
         ("nan", "not a finite"),
         ("-3.3", "cannot be negative"),
         ("0", "more than 0"),

@@ -337,3 +337,21 @@ def test_with_a_fitted_valve_the_firing_is_logged_while_the_valve_is_still_open(
     with ShotLog() as log:
         (pending,) = log.shots(log.session("valve"), statuses=("pending",))
     assert pending.valve_ms == pulse_ms and pending.motor_a_hz == pytest.approx(8, abs=0.2)
+
+
+def test_entries_in_another_notation_are_echoed_as_the_value_they_mean(campaign):
+    op = run_session("--no-first-bounce")
+    try:
+        fire(op)
+        op.send("px:1490/ruler:45\r")
+        op.expect(r"= 3\.311 m")
+        answer(op, r"measured spin", "frames:24")
+        op.expect(r"= -10\.00 Hz")
+        logged = op.expect(r"logged ([+-]\d+) Hz trial (\d): ([\d.]+) m at ([+-][\d.]+) Hz \((\w+)\)")
+        op.expect(r"Enter = spin up")
+        op.send("q")
+        assert op.wait() == 0
+    finally:
+        op.close()
+    assert logged.group(3) == "3.311" and logged.group(4) == "-10.00" and logged.group(5) == "video"
+    assert "= 3.311" not in op.text.split("measured spin")[-1], "a plain number is not echoed"

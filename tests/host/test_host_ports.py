@@ -86,3 +86,13 @@ def test_rig_ports_json_lists_every_port(rig, fake_ports):
     rows = json.loads(result.stdout)
     assert [r["device"] for r in rows] == ["/dev/ttyACM0", "/dev/ttyS0", "/dev/ttyUSB0"]
     assert [bool(r["rig"]) for r in rows] == [True, False, True]
+
+
+@pytest.mark.parametrize(
+    "device, platform",
+    [("COM3", "win32"), ("/dev/cu.usbmodem14101", "darwin"), ("/dev/ttyACM0", "linux")],
+)
+def test_the_uno_is_found_by_usb_id_under_each_os_port_name(fake_ports, monkeypatch, device, platform):
+    monkeypatch.setattr("sys.platform", platform)
+    fake_ports(usb_port("COM1" if platform == "win32" else "/dev/ttyS0"), usb_port(device, 0x2341, 0x0043, "Uno"))
+    assert ports.resolve(None) == device

@@ -113,7 +113,7 @@ def _unreachable_message(distance_m):
         (("table", "--to", 20), "spin must be between -16 and 16 Hz"),
         (("table", "--csv", "--json"), "choose one of --csv and --json"),
         (("aim", 9), _unreachable_message(9)),
-        (("aim", -1), "distance must be positive"),
+        (("aim", -1), "distance cannot be negative"),
         (
             (
                 "predict",

@@ -603,7 +603,7 @@ REPORT_FORMATS = ("text", "md", "latex", "csv", "json")
     "calibration, raw shots, a README.",
 )
 @click.option("--title", help="Graph 4's title.")
-@click.option("--size", type=FigureSize(), help="Graph 4's size in inches, WIDTHxHEIGHT (default 10x7).")
+@click.option("--size", type=FigureSize(), metavar="WxH", help="Graph 4's size in inches, e.g. 8x6 (default 10x7).")
 @click.option("--dpi", type=click.IntRange(50, 600), help="Graph 4's PNG resolution (default 130).")
 @db_option
 @pass_options
@@ -619,6 +619,7 @@ def report(options, name, sim_options, compare, fmt, as_csv, plot, bundle, title
       rig session import --essay essay && rig report essay      the essay's Table 4
       rig report essay --profile physics --model roll
       rig report sweep --plot graph4.png --compare slide/physics --compare roll
+      rig report sweep --json
       rig report sweep --format latex > table4.tex
       rig report sweep --bundle sweep-report/                  everything to hand in
     """

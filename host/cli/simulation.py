@@ -108,7 +108,7 @@ def predict(options, spins, sim_options, method, samples, seed, plot):
             ("model check", _model_check(sim_options)),
         )
         for label, value in rows if rows[-1][1] else rows[:-1]:
-            click.echo(wrap(f"  {label:<16}{value}", indent=" " * 18))
+            click.echo(wrap(f"  {label:<16}{value}", indent=" " * 16))  # continued under the value
         click.echo(render_trajectory(result))
     if plot:
         click.echo(f"plot: {plot}")

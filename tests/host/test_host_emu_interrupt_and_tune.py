@@ -9,7 +9,7 @@ from pathlib import Path
 import pytest
 from host_support import PtyRig, rig_command, rig_environment
 
-import spinrig.host.base.errors as errors
+import spinrig.host.cli.exitcodes as exitcodes
 from spinrig.host.emulator.harness import default_binary
 
 pytestmark = pytest.mark.emulator
@@ -44,7 +44,7 @@ def test_ctrl_c_on_emu_stops_the_motors_and_then_the_emulator(built, tmp_path):
         code = session.wait()
     finally:
         session.kill()
-    assert code == errors.INTERRUPTED, session.screen
+    assert code == exitcodes.INTERRUPTED, session.screen
     last = session.screen.strip().splitlines()[-1]
     assert last == "rig: interrupted: motors stopped", session.screen
     assert _harnesses_using(tmp_path) == [], "rig ended the emulator after stopping the motors"

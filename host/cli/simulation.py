@@ -393,9 +393,9 @@ def _plot_table(path, start, stop, sim_options, measured, whose, band=None):
         curves,
         path,
         measured=measured,
-        measured_label=whose.lower() if measured else None,
+        measured_label=whose if measured else None,
         band=band,
-        title=f"Distance to the second bounce: {whose.lower()} and the models" if measured else None,
+        title=f"Distance to the second bounce: {whose} and the models" if measured else None,
     )
 
 

@@ -5,7 +5,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 from . import _tables as T
-from .schema import ConfigKey, Entry, FieldSpec
+from .types import ConfigKey, Entry, FieldSpec
 
 
 class ProtocolError(ValueError):

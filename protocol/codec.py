@@ -9,7 +9,7 @@ from ._tables import ESTOP_BYTE, MAX_FIELDS, MAX_FRAME_BYTES, SEQ_MAX
 from .catalog import EVENTS, REQUESTS, ProtocolError
 from .crc import crc16
 from .message import NAK_FIELDS, Message, ack, check_fields, event, make_nak, nak, request
-from .schema import INT32_MAX, INT32_MIN
+from .types import INT32_MAX, INT32_MIN
 
 BODY_MAX = MAX_FRAME_BYTES - 2  # bytes between '$' and '\n'
 LINE_CAP = MAX_FRAME_BYTES - 1  # ... plus the optional '\r'

@@ -3,8 +3,8 @@
 
 PROTO_GENERATED := firmware/core/protocol_gen.h protocol/_tables.py protocol/PROTOCOL.md \
                    protocol/vectors/generated.json
-PROTO_GENERATOR := protocol/spec.toml protocol/PROTOCOL.md.in $(wildcard protocol/gen*.py) \
-                   protocol/schema.py protocol/crc.py
+PROTO_GENERATOR := protocol/spec.toml protocol/PROTOCOL.md.in $(wildcard protocol/gen/*.py) \
+                   protocol/types.py protocol/crc.py
 PROTO_BUILD := build/protocol
 PROTO_CFLAGS := -std=c99 -O1 -g -Wall -Wextra -Wpedantic -Werror -Ifirmware/core
 PROTO_SAN := -fsanitize=address,undefined -fno-sanitize-recover=all -fno-omit-frame-pointer
@@ -16,11 +16,11 @@ protocol: $(PROTO_GENERATED)
 
 # One generator run writes all outputs (grouped target); it rewrites only files whose text changed.
 $(PROTO_GENERATED) &: $(PROTO_GENERATOR)
-	@$(PY) -m spinrig.protocol.generate
+	@$(PY) -m spinrig.protocol.gen
 	@touch $(PROTO_GENERATED)
 
 protocol-check:
-	@$(PY) -m spinrig.protocol.generate --check
+	@$(PY) -m spinrig.protocol.gen --check
 
 # Native builds of frame.c, with sanitizers: the conformance-vector driver and the fuzzer.
 protocol-native: $(PROTO_BUILD)/vector_driver $(PROTO_BUILD)/fuzz_frame

@@ -135,14 +135,17 @@ uint8_t counters(const int32_t *, uint32_t, int32_t *reply) {
   return 0;
 }
 
-// Indexed by PROTO_REQ_*; in flash, like the spec's tables.
-const Handler HANDLERS[PROTO_REQ_COUNT] PROTO_PGM = {
-    hello, ping,    spin,    motor,    stop,     clear,     status,   arm,
-    fire,  cfg_get, cfg_set, cfg_list, cfg_save, cfg_reset, tel_rate, counters,
-};
-static_assert(PROTO_REQ_HELLO == 0 && PROTO_REQ_SPIN == 2 && PROTO_REQ_FIRE == 8 && PROTO_REQ_CFG_GET == 9 &&
-                  PROTO_REQ_COUNTERS == 15 && PROTO_REQ_COUNT == 16,
-              "HANDLERS is out of step with the spec's request table");
+// Indexed by PROTO_REQ_*, in flash: one row per request of the spec, in the spec's order, each
+// the handler named after its request (PROTO_REQUEST_LIST), so a request without its handler
+// does not compile and no handler can sit in another request's slot.
+#define HANDLER_ROW(index, NAME, name) name,
+const Handler HANDLERS[] PROTO_PGM = {PROTO_REQUEST_LIST(HANDLER_ROW)};
+#undef HANDLER_ROW
+#define SLOT_CHECK(index, NAME, name) \
+  static_assert(PROTO_REQ_##NAME == (index), "PROTO_REQUEST_LIST is out of step with PROTO_REQ_" #NAME);
+PROTO_REQUEST_LIST(SLOT_CHECK)
+#undef SLOT_CHECK
+static_assert(sizeof HANDLERS / sizeof HANDLERS[0] == PROTO_REQ_COUNT, "one handler per request");
 
 // Arguments whose range the generic table check must not judge: config keys answer
 // UNKNOWN_KEY, config values are checked against their key's own range.

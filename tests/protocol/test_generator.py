@@ -9,7 +9,7 @@ import pytest
 from protocol_support import ROOT
 
 import spinrig.protocol as P
-from spinrig.protocol import generate, schema
+from spinrig.protocol.gen import generate, schema
 
 SPEC_TEXT = schema.SPEC_PATH.read_text(encoding="utf-8")
 HEADER = ROOT / "firmware" / "core" / "protocol_gen.h"
@@ -46,7 +46,7 @@ def test_check_fails_when_the_spec_changes_without_regenerating(tmp_path):
         ),
     )
     out = subprocess.run(
-        [sys.executable, "-m", "spinrig.protocol.generate", "--check", "--spec", str(spec)],
+        [sys.executable, "-m", "spinrig.protocol.gen", "--check", "--spec", str(spec)],
         cwd=ROOT,
         capture_output=True,
         text=True,
@@ -116,7 +116,7 @@ def test_every_problem_is_listed_at_once(tmp_path):
 def test_generator_exits_2_with_the_problems_on_a_bad_spec(tmp_path):
     spec = spec_with(tmp_path, ("default = 1000\n", "default = 50000\n"))
     out = subprocess.run(
-        [sys.executable, "-m", "spinrig.protocol.generate", "--spec", str(spec), "--root", str(tmp_path / "out")],
+        [sys.executable, "-m", "spinrig.protocol.gen", "--spec", str(spec), "--root", str(tmp_path / "out")],
         capture_output=True,
         text=True,
         timeout=120,
@@ -244,3 +244,51 @@ def test_protocol_md_documents_every_message_error_and_key():
     for section in ("## Frames", "### CRC", "### Emergency stop", "## Units", "## Versioning", "### Schema hash"):
         assert section in doc
     assert "{{" not in doc
+
+
+def _compile_commands(tmp_path, spec) -> subprocess.CompletedProcess:
+    """firmware/core/commands.cpp checked by g++ against the header generated from `spec`."""
+    core = tmp_path / "core"
+    shutil.copytree(ROOT / "firmware" / "core", core)
+    generate.generate(spec, tmp_path / "out")
+    shutil.copy(tmp_path / "out" / generate.c_header.HEADER_PATH, core / "protocol_gen.h")
+    return subprocess.run(
+        ["g++", "-std=gnu++11", "-fsyntax-only", "-Wall", "-Wextra", "-Werror", f"-I{core}"]
+        + [f"-I{ROOT / 'firmware' / 'include'}", str(core / "commands.cpp")],
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
+
+
+def test_handler_table_is_built_from_the_request_list(tmp_path):
+    assert _compile_commands(tmp_path, schema.SPEC_PATH).returncode == 0
+    # PING moved to the end of the spec: a new PROTO_REQ_* order, and the table follows it.
+    block = SPEC_TEXT[SPEC_TEXT.index('[[requests]]\nname = "PING"') : SPEC_TEXT.index('[[requests]]\nname = "SPIN"')]
+    (tmp_path / "moved").mkdir()
+    shared = "# ---------------------------------------------------------------- shared"
+    moved = spec_with(tmp_path / "moved", (block, ""), (shared, block + shared))
+    assert _compile_commands(tmp_path / "moved", moved).returncode == 0
+    header = (tmp_path / "moved" / "out" / generate.c_header.HEADER_PATH).read_text()
+    assert "X(15, PING, ping)" in header and "X(1, SPIN, spin)" in header
+
+
+def test_a_request_without_its_handler_does_not_compile(tmp_path):
+    spec = spec_with(
+        tmp_path,
+        (
+            '[[requests]]\nname = "COUNTERS"',
+            '[[requests]]\nname = "NOTHING"\ndoc = "Does nothing."\nargs = []\nreply = []\n\n'
+            '[[requests]]\nname = "COUNTERS"',
+        ),
+    )
+    out = _compile_commands(tmp_path, spec)
+    assert out.returncode != 0 and "nothing" in out.stderr
+
+
+def test_the_runtime_does_not_import_the_generators():
+    code = "import sys, spinrig.protocol; print(sorted(m for m in sys.modules if m.startswith('spinrig.protocol')))"
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60, check=True)
+    loaded = eval(out.stdout)
+    assert "spinrig.protocol.codec" in loaded
+    assert not [m for m in loaded if m.startswith("spinrig.protocol.gen")], loaded

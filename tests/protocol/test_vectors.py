@@ -1,5 +1,6 @@
 """The conformance vectors, run through the host codec and through the native build of frame.c."""
 
+import random
 import subprocess
 from dataclasses import asdict
 
@@ -97,3 +98,23 @@ def test_native_formatter_refuses_what_the_spec_does_not_allow(vector_driver):
         ],
     )
     assert answers == ["NONE"] * 4
+
+
+def _bitwise_crc16(data: bytes) -> int:
+    """CRC-16/CCITT-FALSE straight from its definition, one bit at a time."""
+    crc = 0xFFFF
+    for byte in data:
+        crc ^= byte << 8
+        for _ in range(8):
+            crc = ((crc << 1) ^ 0x1021 if crc & 0x8000 else crc << 1) & 0xFFFF
+    return crc
+
+
+def test_host_crc_matches_the_firmware_crc_and_the_definition(vector_driver):
+    rng = random.Random(16)
+    samples = [b"", b"123456789", bytes(range(256))] + [rng.randbytes(rng.randrange(1, 300)) for _ in range(200)]
+    samples += [vector_bytes(v) for _, v in VECTORS]
+    answers = _run_driver(vector_driver, [f"crc {s.hex()}" for s in samples])
+    assert P.crc16(b"123456789") == 0x29B1
+    for data, answer in zip(samples, answers):
+        assert f"{P.crc16(data):04X}" == answer == f"{_bitwise_crc16(data):04X}", data

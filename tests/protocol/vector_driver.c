@@ -7,6 +7,7 @@
 //   format ack <seq> <REQUEST> <ints>   -> hex of frame_format_ack()
 //   format nak <seq> <REQUEST|?> <code> -> hex of frame_format_nak()
 //   format event <seq> <EVENT> <ints>   -> hex of frame_format_event()
+//   crc <hex>                           -> frame_crc16() of the bytes, four hex digits
 // The test (tests/protocol/test_vectors.py) compares the answers with the vector files.
 #include <stdio.h>
 #include <stdlib.h>
@@ -98,6 +99,15 @@ static void format(char *args) {
   printf("\n");
 }
 
+static void crc(const char *hex) {
+  static char data[LINE_MAX_CHARS / 2];
+  size_t n = 0;
+  unsigned byte;
+  for (size_t i = 0; hex[i] && hex[i + 1] && sscanf(hex + i, "%2x", &byte) == 1; i += 2)
+    data[n++] = (char)byte;
+  printf("%04X\n", frame_crc16(data, n));
+}
+
 int main(void) {
   static char line[LINE_MAX_CHARS];
   while (fgets(line, sizeof line, stdin)) {
@@ -106,6 +116,8 @@ int main(void) {
       feed(line + 5);
     else if (strcmp(line, "feed") == 0)
       feed("");
+    else if (strncmp(line, "crc ", 4) == 0)
+      crc(line + 4);
     else if (strncmp(line, "format ", 7) == 0)
       format(line + 7);
     else

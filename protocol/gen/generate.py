@@ -1,9 +1,9 @@
 """Generates the protocol's derived files from protocol/spec.toml, or checks that they are current.
 
-python -m spinrig.protocol.generate            # validate the spec, write every generated file
-python -m spinrig.protocol.generate --check    # regenerate into a temp dir, fail if any differs
-python -m spinrig.protocol.generate --crc BODY # CRC of a frame body (for hand-written vectors)
-python -m spinrig.protocol.generate --canonical  # print the text the schema hash is taken of
+python -m spinrig.protocol.gen            # validate the spec, write every generated file
+python -m spinrig.protocol.gen --check    # regenerate into a temp dir, fail if any differs
+python -m spinrig.protocol.gen --crc BODY # CRC of a frame body (for hand-written vectors)
+python -m spinrig.protocol.gen --canonical  # print the text the schema hash is taken of
 """
 
 from __future__ import annotations
@@ -14,17 +14,17 @@ import sys
 import tempfile
 from pathlib import Path
 
-from . import gen_c, gen_doc, gen_py, gen_vectors, schema
-from .crc import crc16
+from ..crc import crc16
+from . import c_header, doc, py_tables, schema, vectors
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 
 # repo-relative path -> renderer(spec) -> text
 OUTPUTS = {
-    gen_c.HEADER_PATH: gen_c.render,
-    gen_py.TABLES_PATH: gen_py.render,
-    gen_doc.DOC_PATH: gen_doc.render,
-    gen_vectors.VECTORS_PATH: gen_vectors.render,
+    c_header.HEADER_PATH: c_header.render,
+    py_tables.TABLES_PATH: py_tables.render,
+    doc.DOC_PATH: doc.render,
+    vectors.VECTORS_PATH: vectors.render,
 }
 
 
@@ -61,7 +61,7 @@ def stale(spec_path: Path, root: Path) -> list[tuple[str, list[str]]]:
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(prog="generate.py", description=__doc__.splitlines()[0])
+    parser = argparse.ArgumentParser(prog="python -m spinrig.protocol.gen", description=__doc__.splitlines()[0])
     parser.add_argument("--spec", type=Path, default=schema.SPEC_PATH, help="spec file (default: %(default)s)")
     parser.add_argument("--root", type=Path, default=ROOT, help="repository root to write into or check")
     mode = parser.add_mutually_exclusive_group()

@@ -7,11 +7,11 @@ import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from .crc import CRC_CHECK, CRC_INIT, CRC_NAME, CRC_POLY, crc16
+from ..crc import CRC_CHECK, CRC_INIT, CRC_NAME, CRC_POLY, crc16
+from ..types import INT32_MAX, INT32_MIN, ConfigKey, Entry, FieldSpec
 
-SPEC_PATH = Path(__file__).resolve().with_name("spec.toml")
+SPEC_PATH = Path(__file__).resolve().parents[1] / "spec.toml"
 
-INT32_MIN, INT32_MAX = -(2**31), 2**31 - 1
 CRC_TAIL = len("*XXXX\n")  # '*', four hex digits, '\n'
 
 VALUE_TABLES = ("states", "reasons", "config_status")  # enum:<table>, plus enum:config
@@ -25,36 +25,6 @@ FIELD_KEYS = {"name", "kind", "min", "max", "unit", "doc"}
 
 class SpecError(ValueError):
     """The spec breaks a rule; the message lists every problem, one per line."""
-
-
-@dataclass(frozen=True)
-class Entry:
-    """One row of an enumeration (value), bit table (bit) or the error table (code)."""
-
-    name: str
-    value: int
-    doc: str
-
-
-@dataclass(frozen=True)
-class FieldSpec:
-    """One integer field of a message; kind is int, enum:<table>, bits:<table> or config_value."""
-
-    name: str
-    kind: str
-    min: int
-    max: int
-    unit: str
-    doc: str
-
-    @property
-    def table(self) -> str | None:
-        return self.kind.split(":", 1)[1] if ":" in self.kind else None
-
-    @property
-    def width(self) -> int:
-        """Characters of the widest decimal spelling in [min, max]."""
-        return max(len(str(self.min)), len(str(self.max)))
 
 
 @dataclass(frozen=True)
@@ -74,20 +44,6 @@ class EventSpec:
     since: int
     fields: tuple[FieldSpec, ...]
     record: str | None
-
-
-@dataclass(frozen=True)
-class ConfigKey:
-    id: int
-    name: str
-    unit: str
-    min: int
-    max: int
-    default: int
-    doc: str
-
-    def describe_range(self) -> str:
-        return f"{self.min}..{self.max} {self.unit}".rstrip()
 
 
 @dataclass
@@ -413,7 +369,7 @@ def _check(spec: Spec, problem):
         "check": CRC_CHECK,
     }
     if crc != expected:
-        problem("protocol.crc", f"only {expected} is implemented (crc.py, frame.c)")
+        problem("protocol.crc", f"only {expected} is implemented (protocol/crc.py, frame.c)")
     if crc16(b"123456789") != CRC_CHECK:
         problem("protocol.crc", "crc16('123456789') does not give the check value")
     if not (spec.estop_byte < 0x20 or spec.estop_byte >= 0x7F) or spec.estop_byte in b"\r\n":
@@ -436,7 +392,7 @@ def _check(spec: Spec, problem):
             problem("protocol.max_frame_bytes", f"{what} can be {length} bytes long, more than {spec.max_frame_bytes}")
     if not spec.requests or not spec.events:
         problem("spec", "needs requests and events")
-    from .gen_c import c_identifiers  # the header's names must not collide
+    from .c_header import c_identifiers  # the header's names must not collide
 
     idents = c_identifiers(spec)
     for ident in sorted({i for i in idents if idents.count(i) > 1}):

@@ -1,0 +1,1 @@
+"""Build-time generators: spec.toml -> C header, Python tables, PROTOCOL.md, conformance vectors."""

@@ -1,0 +1,51 @@
+"""The spec's value types shared by the runtime tables and the generator: rows, fields, config keys."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+INT32_MIN, INT32_MAX = -(2**31), 2**31 - 1  # every wire field is a signed 32-bit integer
+
+
+@dataclass(frozen=True)
+class Entry:
+    """One row of an enumeration (value), bit table (bit) or the error table (code)."""
+
+    name: str
+    value: int
+    doc: str
+
+
+@dataclass(frozen=True)
+class FieldSpec:
+    """One integer field of a message; kind is int, enum:<table>, bits:<table> or config_value."""
+
+    name: str
+    kind: str
+    min: int
+    max: int
+    unit: str
+    doc: str
+
+    @property
+    def table(self) -> str | None:
+        return self.kind.split(":", 1)[1] if ":" in self.kind else None
+
+    @property
+    def width(self) -> int:
+        """Characters of the widest decimal spelling in [min, max]."""
+        return max(len(str(self.min)), len(str(self.max)))
+
+
+@dataclass(frozen=True)
+class ConfigKey:
+    id: int
+    name: str
+    unit: str
+    min: int
+    max: int
+    default: int
+    doc: str
+
+    def describe_range(self) -> str:
+        return f"{self.min}..{self.max} {self.unit}".rstrip()

@@ -78,7 +78,7 @@ def render(spec: Spec) -> str:
                 },
                 ["ACK", req.name],
                 values,
-                f"ERROR UNKNOWN_MESSAGE {seq}",
+                f"ERROR UNKNOWN_MESSAGE {seq} ?",
             )
     for i, err in enumerate(spec.errors):
         seq = next(seqs)
@@ -95,7 +95,7 @@ def render(spec: Spec) -> str:
             },
             ["NAK", request or "?"],
             [err.value],
-            f"ERROR UNKNOWN_MESSAGE {seq}",
+            f"ERROR UNKNOWN_MESSAGE {seq} ?",
         )
     for evt in spec.events:
         for limit in _limits(evt.fields):
@@ -111,7 +111,7 @@ def render(spec: Spec) -> str:
                 },
                 [evt.name],
                 values,
-                f"ERROR UNKNOWN_MESSAGE {seq}",
+                f"ERROR UNKNOWN_MESSAGE {seq} ?",
             )
     about = (
         f"spinrig protocol {spec.version[0]}.{spec.version[1]} (schema hash 0x{spec.schema_hash:04X}): "

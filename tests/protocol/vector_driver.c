@@ -2,7 +2,8 @@
 //
 //   feed <hex>                          -> "<result>;<result>;...|<frames_ok> <crc> <bad> <overruns>"
 //                                          results: "REQUEST <seq> <NAME> <args...>", "ESTOP",
-//                                          "ERROR <CODE_NAME> <seq>"
+//                                          "ERROR <CODE_NAME> <seq> <REQUEST|?>" (the NAK's
+//                                          request slot; seq -1: not answered)
 //   format request <seq> <NAME> <ints>  -> hex of frame_format(), or "NONE" when it returns 0
 //   format ack <seq> <REQUEST> <ints>   -> hex of frame_format_ack()
 //   format nak <seq> <REQUEST|?> <code> -> hex of frame_format_nak()
@@ -52,7 +53,8 @@ static void feed(const char *hex) {
     if (r == FRAME_ESTOP) {
       printf("ESTOP");
     } else if (r == FRAME_ERROR) {
-      printf("ERROR %s %d", error_name(code), seq);
+      printf("ERROR %s %d %s", error_name(code), seq,
+             req.msg == PROTO_REQ_NONE ? "?" : proto_requests[req.msg].name);
       if (req.seq != seq) printf(" (out->seq %d)", req.seq);
     } else {
       printf("REQUEST %d %s", req.seq, proto_requests[req.msg].name);

@@ -25,7 +25,7 @@ class Field(FieldSpec):
         if not isinstance(value, int) or isinstance(value, bool):
             raise ProtocolError(f"{where}: {self.name} must be an integer, got {value!r}")
         if self.kind == "config_value" and key is not None:
-            if not key.min <= value <= key.max:
+            if not key.allows(value):
                 raise ProtocolError(
                     f"{where}: {self.name}={value} is outside {key.name}'s range {key.describe_range()}"
                 )

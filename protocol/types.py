@@ -46,6 +46,22 @@ class ConfigKey:
     max: int
     default: int
     doc: str
+    values: tuple[int, ...] = ()  # the only values allowed within min..max; () = all of them
+
+    def allows(self, value: int) -> bool:
+        return self.min <= value <= self.max and (not self.values or value in self.values)
+
+    def describe_values(self) -> str:
+        """'0..19', or the allowed set with its runs shortened: '0, 8, 11, 12, 14..19'."""
+        if not self.values:
+            return f"{self.min}..{self.max}"
+        runs: list[list[int]] = []
+        for v in self.values:
+            if runs and v == runs[-1][-1] + 1:
+                runs[-1].append(v)
+            else:
+                runs.append([v])
+        return ", ".join(f"{r[0]}..{r[-1]}" if len(r) > 2 else ", ".join(map(str, r)) for r in runs)
 
     def describe_range(self) -> str:
-        return f"{self.min}..{self.max} {self.unit}".rstrip()
+        return f"{self.describe_values()} {self.unit}".rstrip()

@@ -50,7 +50,10 @@ uint8_t ConfigStore::id_at(uint8_t index) {
 bool ConfigStore::valid(uint8_t index, int32_t value) {
   Row r = row(index);
   if (value < r.min || value > r.max) return false;
-  if (index == CFG_VALVE_PIN) return RIG_VALVE_PIN_OK(value);
+#define CFG_ONE_OF(id, name, mask) \
+  if (index == CFG_##name) return ((mask) >> value) & 1;
+  PROTO_CFG_VALUES_LIST(CFG_ONE_OF)  // the spec's `values`: within min..max, only these
+#undef CFG_ONE_OF
   if (index == CFG_TEL_MS) return value == 0 || value >= RIG_TEL_MIN_MS;
   return true;
 }

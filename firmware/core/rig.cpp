@@ -289,6 +289,7 @@ void Rig::status(int32_t *fields) const {
   flags |= motor_[RIG_MOTOR_A].closed_loop() ? PROTO_FLAG_ENCODERS : PROTO_FLAG_OPEN_LOOP;
   if (valve_pin_) flags |= PROTO_FLAG_VALVE;
   if (config.status() != PROTO_CFGSTAT_OK) flags |= PROTO_FLAG_CONFIG_DEFAULTS;
+  if (!at_rest()) flags |= PROTO_FLAG_MOVING;  // exactly when config changes are refused
   fields[PROTO_REC_STATUS_STATE] = state_;
   fields[PROTO_REC_STATUS_FLAGS] = flags;
   fields[PROTO_REC_STATUS_FAULTS] = faults_;

@@ -54,10 +54,7 @@
 #define RIG_UART_RX_SIZE 64   // power of two
 #define RIG_UART_TX_SIZE 256  // power of two: a full reply plus telemetry never blocks
 #define RIG_WDT_TIMEOUT WDTO_120MS
-// Valve pins the firmware accepts: the free ones. Not 0/1 (UART), 2-7, 9, 10 (rig), 13 (the
-// bootloader blinks the LED on it at every reset).
-#define RIG_VALVE_PIN_OK(pin) \
-  ((pin) == 0 || (pin) == 8 || (pin) == 11 || (pin) == 12 || ((pin) >= 14 && (pin) <= 19))
+// The valve pins the firmware accepts (the free ones) are the spec's valve_pin `values`.
 #else
 #error "fw_defaults.h: no pin map for this board"
 #endif

@@ -45,9 +45,10 @@ def checked_value(key, text):
     try:
         value = int(str(text).strip(), 0)
     except ValueError:
-        raise BadInput(f"{key.name}: {text!r} is not an integer ({key.unit}, {key.min}..{key.max})") from None
-    if not key.min <= value <= key.max:
-        raise BadInput(f"{key.name} must be within {key.min}..{key.max} {key.unit}, got {value}")
+        raise BadInput(f"{key.name}: {text!r} is not an integer ({key.unit}, {key.describe_values()})") from None
+    if not key.allows(value):
+        which = "one of" if key.values else "within"
+        raise BadInput(f"{key.name} must be {which} {key.describe_range()}, got {value}")
     return value
 
 
@@ -60,6 +61,7 @@ def describe(key, value):
         "unit": key.unit,
         "min": key.min,
         "max": key.max,
+        "values": list(key.values) or None,
         "default": key.default,
         "doc": key.doc,
     }
@@ -112,7 +114,7 @@ def config_list(options):
             key.name,
             f"{value}{'*' if value != key.default else ''}",
             key.unit,
-            f"{key.min}..{key.max}",
+            key.describe_values(),
             key.default,
             key.doc,
         ]
@@ -140,7 +142,7 @@ def config_get(options, key):
     if options.json:
         emit_json(describe(key, value))
     else:
-        click.echo(f"{key.name} = {value} {key.unit}  (range {key.min}..{key.max}, default {key.default})")
+        click.echo(f"{key.name} = {value} {key.unit}  (range {key.describe_values()}, default {key.default})")
 
 
 save_option = click.option("--save", is_flag=True, help="Also write the config to EEPROM (as `rig config save`).")

@@ -44,6 +44,12 @@ KEEPALIVE_FRACTION = 0.3  # ping every 30 % of the lease: two pings may be lost 
 BOOT_WAIT_S = 2.5  # optiboot runs 0.5-2 s after the DTR reset, then BOOT arrives
 HELLO_RETRY_S = 0.3
 SAVE_TIMEOUT_S = 1.0
+# Config changes need the rig at rest (flag MOVING clear). After a STOP the duties ramp down
+# through the slew limit: at most 1000 permille at the slowest slew_pm_s (100/s), plus a valve
+# pulse already running (valve_ms up to 2000), so this bounds the wait.
+AT_REST_TIMEOUT_S = 12.5
+AT_REST_POLL_S = 0.05
+COMMANDED_STATES = frozenset({"SPINUP", "READY", "ARMED", "FIRE", "MANUAL"})  # waiting would not end it
 
 
 class ProtocolVersionWarning(UserWarning):
@@ -51,10 +57,18 @@ class ProtocolVersionWarning(UserWarning):
 
 
 class _Pending:
+    """The request in flight; every reply with its seq (and request, or '?') is queued for it.
+
+    A queue, not a slot: after a NAK BAD_FRAME and the resend it causes, the first copy's ACK
+    may already be on its way, and each reply must be taken or counted as stale, never lost.
+    """
+
     def __init__(self, name: str, seq: int):
         self.name, self.seq = name, seq
-        self.reply: P.Message | None = None
-        self.arrived = threading.Event()
+        self.replies: queue.Queue = queue.Queue()  # Messages; None wakes the waiter (link down)
+
+    def matches(self, message: P.Message) -> bool:
+        return message.seq == self.seq and message.request in (self.name, None)
 
 
 class Client:
@@ -69,6 +83,7 @@ class Client:
         self.hello_info: Hello | None = None
         self.link_error: Exception | None = None
         self.boots = 0  # BOOT events seen: the device reset
+        self.stale_replies = 0  # replies dropped: not the seq and request in flight (late duplicates)
         self._read_chunk = read_chunk
         self._seq = random.randrange(P.SEQ_MAX + 1)  # unlikely to echo the last seq of a previous host
         self._request_lock = threading.Lock()
@@ -134,18 +149,19 @@ class Client:
             finally:
                 with self._state_lock:
                     self._pending = None
+                    self.stale_replies += sum(1 for m in pending.replies.queue if m is not None)
 
     def _exchange(self, pending: _Pending, frame: bytes, timeout: float, retries: int) -> P.Message:
         start = time.monotonic()
         for attempt in range(retries + 1):
             self._raise_if_link_down()
-            pending.arrived.clear()
-            pending.reply = None
             self.motion.sent(pending.name)  # when sent: a lost ACK may still have started the motors
             self._write(frame)
-            pending.arrived.wait(timeout)
+            try:
+                reply = pending.replies.get(timeout=timeout)
+            except queue.Empty:
+                continue
             self._raise_if_link_down()
-            reply = pending.reply
             if reply is None:
                 continue
             if reply.kind == "ack":
@@ -214,17 +230,17 @@ class Client:
         with self._state_lock:
             pending = self._pending
         if pending is not None:
-            pending.arrived.set()  # wakes the waiting request, which then sees link_error
+            pending.replies.put(None)  # wakes the waiting request, which then sees link_error
 
     def _dispatch(self, message: P.Message):
         self._frame_seen.set()
         if message.kind in ("ack", "nak"):
             with self._state_lock:
                 pending = self._pending
-                if pending is not None and message.seq == pending.seq and message.request in (pending.name, None):
-                    pending.reply = message
-                    pending.arrived.set()
+                if pending is not None and pending.matches(message):
+                    pending.replies.put(message)
                     return
+            self.stale_replies += 1
             log.debug("reply nobody waits for (late duplicate?): %s", message)
             return
         if message.kind != "event":
@@ -417,8 +433,31 @@ class Client:
         return self.request("CFG_GET", key=P.config_key(key).id)["value"]
 
     def config_set(self, key: str | int, value: int) -> int:
-        """Set a config value in RAM (checked against the key's range first); returns the stored value."""
-        return self.request("CFG_SET", key=P.config_key(key).id, value=value)["value"]
+        """Set a config value in RAM (checked against the key's range first); returns the stored value.
+
+        Right after a STOP the motors are still ramping down: waits until the rig is at rest.
+        """
+        return self._at_rest("CFG_SET", key=P.config_key(key).id, value=value)["value"]
+
+    def wait_at_rest(self, timeout: float = AT_REST_TIMEOUT_S) -> bool:
+        """True once STATUS shows flag MOVING clear; False at once while motion is commanded, or at timeout."""
+        deadline = time.monotonic() + timeout
+        while True:
+            status = self.status()
+            if "MOVING" not in status.flags:
+                return True
+            if status.state in COMMANDED_STATES or time.monotonic() >= deadline:
+                return False
+            time.sleep(AT_REST_POLL_S)
+
+    def _at_rest(self, name: str, **args: int) -> P.Message:
+        """A request the device takes only at rest (CFG_SET, CFG_RESET): on WRONG_STATE, wait for it, once."""
+        try:
+            return self.request(name, **args)
+        except NakError as exc:
+            if exc.name != "WRONG_STATE" or not self.wait_at_rest():
+                raise
+        return self.request(name, **args)
 
     def config_list(self) -> dict[str, int]:
         """Every key the device has, name -> value (ids this host does not know as "id<n>")."""
@@ -439,7 +478,7 @@ class Client:
 
     def config_reset(self) -> int:
         """Load the defaults into RAM; returns how many keys were reset."""
-        return self.request("CFG_RESET")["count"]
+        return self._at_rest("CFG_RESET")["count"]
 
     def tel_rate(self, period_s: float) -> float:
         """Telemetry period in s (0 = off); returns the period in force."""

@@ -100,8 +100,8 @@ def values(spec: Spec) -> dict[str, str]:
     bits = lambda rows: _table(
         ["name", "bit", "mask", "meaning"], [[f"`{e.name}`", e.value, f"0x{1 << e.value:X}", e.doc] for e in rows]
     )
-    canonical = spec.canonical().splitlines()
-    first_request = next(i for i, line in enumerate(canonical) if line.startswith("request "))
+    canonical = spec.canonical().splitlines(keepends=True)
+    first_line_crc = crc16(canonical[0].encode())
     return {
         "version": f"{spec.version[0]}.{spec.version[1]}",
         "major": str(spec.version[0]),
@@ -112,6 +112,7 @@ def values(spec: Spec) -> dict[str, str]:
         "max_fields": str(spec.max_fields),
         "seq_max": str(spec.seq_max),
         "estop_byte": f"0x{spec.estop_byte:02X}",
+        "estop_decimal": str(spec.estop_byte),
         "config_version": str(spec.config_version),
         "crc_name": spec.crc["name"],
         "crc_example": _crc_example(),
@@ -138,16 +139,18 @@ def values(spec: Spec) -> dict[str, str]:
         "caps": bits(spec.bits["caps"]),
         "reset_causes": bits(spec.bits["reset_causes"]),
         "config": _table(
-            ["id", "key", "unit", "min", "max", "default", "meaning"],
-            [[k.id, f"`{k.name}`", k.unit, k.min, k.max, k.default, k.doc] for k in spec.config],
+            ["id", "key", "unit", "min", "max", "only", "default", "meaning"],
+            [
+                [k.id, f"`{k.name}`", k.unit, k.min, k.max, k.values and k.describe_values() or "", k.default, k.doc]
+                for k in spec.config
+            ],
         ),
         "worst_case": _table(
             ["frame", "longest possible, bytes"],
             [[what, n] for what, n in sorted(spec.worst_case_frames(), key=lambda w: -w[1])[:5]],
         ),
-        "canonical_head": "\n".join(
-            canonical[:4] + ["..."] + canonical[first_request : first_request + 3] + ["..."] + canonical[-2:]
-        ),
+        "canonical": spec.canonical(),
+        "canonical_first_crc": f"0x{first_line_crc:04X}",
     }
 
 

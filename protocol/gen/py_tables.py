@@ -57,7 +57,10 @@ def render(spec: Spec) -> str:
     )
     lines += _table(
         "CONFIG",
-        "(id, name, unit, min, max, default, doc)",
-        [f"({k.id}, {k.name!r}, {k.unit!r}, {k.min}, {k.max}, {k.default}, {k.doc!r})" for k in spec.config],
+        "(id, name, unit, min, max, default, doc, values: the only ones allowed, () = all)",
+        [
+            f"({k.id}, {k.name!r}, {k.unit!r}, {k.min}, {k.max}, {k.default}, {k.doc!r}, {k.values!r})"
+            for k in spec.config
+        ],
     )
     return "\n".join(lines).rstrip() + "\n"

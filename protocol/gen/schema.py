@@ -91,9 +91,10 @@ class Spec:
         for evt in sorted(self.events, key=lambda e: e.name):
             lines.append(f"event {evt.name} {evt.since}")
             lines += [_canonical_field("field", f) for f in evt.fields]
-        lines += [
-            f"config {k.id} {k.name} {k.min} {k.max} {k.unit}".rstrip() for k in sorted(self.config, key=lambda k: k.id)
-        ]
+        for k in sorted(self.config, key=lambda k: k.id):
+            lines.append(f"config {k.id} {k.name} {k.min} {k.max} {k.unit}".rstrip())
+            if k.values:
+                lines.append(f"config_values {k.id} " + " ".join(map(str, k.values)))
         lines.append(f"config_version {self.config_version}")
         return "\n".join(lines) + "\n"
 
@@ -299,7 +300,7 @@ def _config(raw: dict, problem) -> tuple[tuple[ConfigKey, ...], int]:
     keys = []
     for i, row in enumerate(raw.get("config", [])):
         where = f"config[{i}]"
-        if not _keys(row, where, {"id", "name", "unit", "min", "max", "default", "doc"}, set(), problem):
+        if not _keys(row, where, {"id", "name", "unit", "min", "max", "default", "doc"}, {"values"}, problem):
             continue
         where = f"config.{row['name']}"
         if not FIELD_NAME.match(str(row["name"])):
@@ -312,16 +313,30 @@ def _config(raw: dict, problem) -> tuple[tuple[ConfigKey, ...], int]:
             _int(row["max"], f"{where}.max", problem),
             _int(row["default"], f"{where}.default", problem),
             str(row["doc"]),
+            _values(row.get("values", []), f"{where}.values", problem),
         )
         if key.min > key.max:
             problem(where, f"min {key.min} > max {key.max}")
-        elif not key.min <= key.default <= key.max:
-            problem(where, f"default {key.default} is outside {key.min}..{key.max}")
+        elif not key.allows(key.default):
+            problem(where, f"default {key.default} is outside {key.describe_values()}")
+        elif key.values and not (key.values[0] == key.min and key.values[-1] == key.max):
+            problem(f"{where}.values", f"must run from min {key.min} to max {key.max}")
         keys.append(key)
     if not keys:
         problem("config", "must list at least one key")
     _unique(keys, "config", problem, attrs=("name", "id"))
     return tuple(keys), version
+
+
+def _values(raw, where: str, problem) -> tuple[int, ...]:
+    """A config key's allowed set: ascending, distinct, 0..31 (the firmware keeps it as a 32-bit mask)."""
+    if not isinstance(raw, list):
+        problem(where, "must be an array of integers")
+        return ()
+    values = tuple(_int(v, where, problem, 0, 31) for v in raw)
+    if list(values) != sorted(set(values)):
+        problem(where, "must be ascending without repeats")
+    return values
 
 
 def _field(spec: Spec, row, where: str, problem) -> FieldSpec | None:

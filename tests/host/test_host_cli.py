@@ -237,14 +237,23 @@ def test_nak_is_shown_by_its_spec_name(rig, scripted):
     assert "device refused CFG_SET: WRONG_STATE" in line and "rig stop" in line
 
 
-def test_a_config_value_in_range_the_firmware_refuses_is_explained_by_its_doc(rig, scripted):
-    from spinrig import protocol
-
-    peer = scripted({"CFG_SET": lambda m: protocol.nak("CFG_SET", m.seq, "OUT_OF_RANGE")})
+def test_a_config_value_outside_the_spec_set_is_refused_before_the_rig_is_asked(rig, scripted):
+    peer = scripted()
     result = rig("--port", peer.path, "config", "set", "valve_pin", "13")
     assert result.exit_code == errors.USAGE
     line = one_line(result.stderr)
-    assert "the rig refused valve_pin = 13 (OUT_OF_RANGE)" in line and "8, 11, 12 or A0..A5" in line
+    assert "valve_pin must be one of 0, 8, 11, 12, 14..19 pin, got 13" in line
+    assert peer.received("CFG_SET") == []
+
+
+def test_a_config_value_the_firmware_refuses_is_explained_by_its_doc(rig, scripted):
+    from spinrig import protocol
+
+    peer = scripted({"CFG_SET": lambda m: protocol.nak("CFG_SET", m.seq, "OUT_OF_RANGE")})
+    result = rig("--port", peer.path, "config", "set", "valve_pin", "12")
+    assert result.exit_code == errors.USAGE
+    line = one_line(result.stderr)
+    assert "the rig refused valve_pin = 12 (OUT_OF_RANGE)" in line and "8, 11, 12 or A0..A5" in line
 
 
 def test_monitor_json_names_states_flags_and_faults(rig, scripted):

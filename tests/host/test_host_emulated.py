@@ -225,6 +225,18 @@ def test_config_set_then_save_persists_across_an_emulator_restart(rig, emulated_
     assert listed["lease_ms"]["unit"] == "ms" and (listed["lease_ms"]["min"], listed["lease_ms"]["max"]) == (100, 10000)
 
 
+def test_config_set_right_after_rig_stop_waits_for_the_motors_to_stop(rig, emulated_rig):
+    emu = emulated_rig()
+    assert rig("--port", emu.port, "config", "set", "slew_pm_s", "500").exit_code == 0  # a ramp-down of ~1 s
+    assert rig("--port", emu.port, "--json", "spin", "10", "--until-ready", "--hold", "0.5").exit_code == 0
+    assert rig("--port", emu.port, "stop").exit_code == 0
+    assert any(abs(d) > 0.05 for d in motor_duties(emu)), "the motors should still be ramping down"
+    result = rig("--port", emu.port, "config", "set", "kp", "90")
+    assert result.exit_code == 0, result.output
+    assert result.stdout.startswith("kp = 90 ")
+    assert motor_duties(emu) == (0, 0)
+
+
 def test_emu_url_keeps_its_eeprom_in_the_user_cache(rig, cache_dir):
     assert rig("--port", "emu://", "config", "set", "hold_ms", "450", "--save").exit_code == 0
     assert (cache_dir / "spinrig" / "emu-eeprom.bin").exists()

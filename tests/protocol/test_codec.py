@@ -6,8 +6,11 @@ import spinrig.protocol as P
 
 
 def test_version_and_hash_come_from_the_spec():
-    assert P.PROTOCOL_VERSION == (1, 0)
-    assert 0 <= P.SCHEMA_HASH <= 0xFFFF
+    from spinrig.protocol.gen import schema
+
+    spec = schema.load()
+    assert P.PROTOCOL_VERSION == spec.version
+    assert P.SCHEMA_HASH == spec.schema_hash
 
 
 def test_request_builder_checks_ranges_and_names_the_field_and_range():

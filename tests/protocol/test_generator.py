@@ -9,6 +9,7 @@ import pytest
 from protocol_support import ROOT
 
 import spinrig.protocol as P
+from spinrig.protocol import _tables
 from spinrig.protocol.gen import generate, schema
 
 SPEC_TEXT = schema.SPEC_PATH.read_text(encoding="utf-8")
@@ -100,6 +101,16 @@ def test_generation_writes_every_output_and_is_deterministic(tmp_path):
         ([('name = "STOP"\ndoc', 'name = "Stop"\ndoc')], "must match [A-Z][A-Z0-9_]*"),
         ([('name = "SPIN"\ndoc', 'name = "SPIN"\nsince = 3\ndoc')], "minor 3 is newer than the protocol version"),
         ([("bit = 6\n", "bit = 31\n")], "31 is outside 0..30"),
+        ([("values = [0, 8, 11", "values = [0, 11, 8")], "config.valve_pin.values: must be ascending without repeats"),
+        ([("values = [0, 8, 11", "values = [0, 8, 40, 11")], "config.valve_pin.values: 40 is outside 0..31"),
+        (
+            [("14, 15, 16, 17, 18, 19]", "14, 15, 16, 17, 18]")],
+            "config.valve_pin.values: must run from min 0 to max 19",
+        ),
+        (
+            [("values = [0, 8,", "values = [1, 8,")],
+            "default 0 is outside 1, 8, 11",
+        ),
     ],
 )
 def test_spec_problems_are_reported_by_name(tmp_path, edits, expected):
@@ -292,3 +303,45 @@ def test_the_runtime_does_not_import_the_generators():
     loaded = eval(out.stdout)
     assert "spinrig.protocol.codec" in loaded
     assert not [m for m in loaded if m.startswith("spinrig.protocol.gen")], loaded
+
+
+def _canonical_from_the_tables() -> str:
+    """The canonical text built as PROTOCOL.md's "Schema hash" describes it, from the runtime tables."""
+
+    def field(role, f):
+        return f"{role} {f.name} {f.kind} {f.min} {f.max} {f.unit}".rstrip()
+
+    lines = [
+        f"protocol spinrig {P.PROTOCOL_VERSION[0]}.{P.PROTOCOL_VERSION[1]}",
+        f"frame {P.BAUD} 8N1 {P.MAX_FRAME_BYTES} {P.MAX_FIELDS} {P.SEQ_MAX} {P.ESTOP_BYTE} CRC-16/CCITT-FALSE",
+    ]
+    for table in ("states", "reasons", "config_status"):
+        lines += [f"enum {table} {e.value} {e.name}" for e in sorted(P.ENUMS[table].entries, key=lambda e: e.value)]
+    for table in ("faults", "flags", "caps", "reset_causes"):
+        lines += [f"bits {table} {e.value} {e.name}" for e in sorted(P.BITS[table].entries, key=lambda e: e.value)]
+    lines += [f"error {code} {P.ERRORS[code].name}" for code in sorted(P.ERRORS)]
+    for name in sorted(P.REQUESTS):
+        req = P.REQUESTS[name]
+        lines += [f"request {name} {req.since}", *(field("arg", f) for f in req.args)]
+        lines += [field("reply", f) for f in req.reply]
+    for name in sorted(P.EVENTS):
+        lines += [f"event {name} {P.EVENTS[name].since}", *(field("field", f) for f in P.EVENTS[name].fields)]
+    for key_id in sorted(P.CONFIG_BY_ID):
+        key = P.CONFIG_BY_ID[key_id]
+        lines.append(f"config {key.id} {key.name} {key.min} {key.max} {key.unit}".rstrip())
+        if key.values:
+            lines.append(f"config_values {key.id} " + " ".join(map(str, key.values)))
+    lines.append(f"config_version {_tables.CONFIG_VERSION}")
+    return "".join(line + "\n" for line in lines)
+
+
+def test_the_schema_hash_is_recomputed_from_the_rule_and_the_text_in_protocol_md():
+    doc = (ROOT / "protocol" / "PROTOCOL.md").read_text()
+    section = doc[doc.index("### Schema hash") : doc.index("## Limits")]
+    documented = re.search(r"```\n(protocol spinrig .*?)```", section, re.S).group(1)
+    rebuilt = _canonical_from_the_tables()
+    assert rebuilt == documented
+    assert P.crc16(rebuilt.encode("ascii")) == P.SCHEMA_HASH
+    assert f"of the whole text below, 0x{P.SCHEMA_HASH:04X}" in section
+    first = rebuilt.splitlines(keepends=True)[0]
+    assert f"first line alone with its LF is\n0x{P.crc16(first.encode()):04X}" in section.replace(" 0x", "\n0x")

@@ -30,22 +30,31 @@ uint8_t hello(const int32_t *, uint32_t, int32_t *reply) {
   return 0;
 }
 
-uint8_t ping(const int32_t *, uint32_t now_ms, int32_t *reply) {
+uint8_t ping(const int32_t *args, uint32_t now_ms, int32_t *reply) {
   reply[PROTO_REPLY_PING_UPTIME_MS] = (int32_t)(now_ms & WIRE_MAX);
+  reply[PROTO_REPLY_PING_RENEWED] = rig.renew_lease((uint16_t)args[PROTO_ARG_PING_LEASE]);
   return 0;
+}
+
+// The host that commands motion owns the lease from then on. Not inlined: SPIN and MOTOR share
+// it (each copy costs ~80 bytes of AVR flash).
+__attribute__((noinline)) uint8_t motion_taken(uint8_t code, int32_t token) {
+  if (!code) rig.take_lease((uint16_t)token);
+  return code;
 }
 
 uint8_t spin(const int32_t *args, uint32_t now_ms, int32_t *reply) {
   uint8_t code = rig.spin(args[PROTO_ARG_SPIN_SPIN_MHZ], now_ms);
   reply[PROTO_REPLY_SPIN_SPIN_MHZ] = args[PROTO_ARG_SPIN_SPIN_MHZ];
   reply[PROTO_REPLY_SPIN_STATE] = rig.state();
-  return code;
+  return motion_taken(code, args[PROTO_ARG_SPIN_LEASE]);
 }
 
 uint8_t motor(const int32_t *args, uint32_t now_ms, int32_t *reply) {
   reply[PROTO_REPLY_MOTOR_MOTOR] = args[PROTO_ARG_MOTOR_MOTOR];
   reply[PROTO_REPLY_MOTOR_DUTY_PM] = args[PROTO_ARG_MOTOR_DUTY_PM];
-  return rig.manual((uint8_t)args[PROTO_ARG_MOTOR_MOTOR], args[PROTO_ARG_MOTOR_DUTY_PM], now_ms);
+  uint8_t code = rig.manual((uint8_t)args[PROTO_ARG_MOTOR_MOTOR], args[PROTO_ARG_MOTOR_DUTY_PM], now_ms);
+  return motion_taken(code, args[PROTO_ARG_MOTOR_LEASE]);
 }
 
 uint8_t stop(const int32_t *, uint32_t now_ms, int32_t *reply) {
@@ -132,6 +141,7 @@ uint8_t counters(const int32_t *, uint32_t, int32_t *reply) {
   reply[PROTO_REPLY_COUNTERS_NAKS] = (int32_t)(link_naks() & WIRE_MAX);
   reply[PROTO_REPLY_COUNTERS_LOOP_OVERRUNS] = (int32_t)(hal_loop_overruns() & WIRE_MAX);
   reply[PROTO_REPLY_COUNTERS_LEASE_EXPIRIES] = (int32_t)(rig.lease_expiries() & WIRE_MAX);
+  reply[PROTO_REPLY_COUNTERS_LEASE_RENEWALS] = (int32_t)(rig.lease_renewals() & WIRE_MAX);
   return 0;
 }
 

@@ -82,7 +82,7 @@ void release_events() {
 }
 
 void run_request(const frame_request_t &req, uint32_t now_ms, uint32_t now_us) {
-  rig.renew_lease(now_us);
+  rig.frame_received(now_us);
   bool same_as_last = last_reply.valid && last_reply.seq == req.seq && last_reply.crc == req.crc;
   if (same_as_last) return send_reply(last_reply);
   if (deferred.valid && deferred.seq == req.seq && deferred.crc == req.crc) return;  // still busy
@@ -142,7 +142,7 @@ void link_rx_byte(uint8_t byte, uint32_t now_ms, uint32_t now_us) {
 
 void link_poll(uint32_t now_ms) {
   // A host silent for a lease is gone: a frame that looks like its last one is a new request.
-  if (rig.lease_lapsed()) last_reply.valid = 0;
+  if (rig.link_lapsed()) last_reply.valid = 0;
   if (deferred.valid) {
     Reply r;
     uint8_t code = command_poll(r.fields);

@@ -3,7 +3,7 @@
 //
 // Safety lives in the commands: every refusal is decided here, not by the host. FAULT and
 // ESTOP open the bridges at once and stay until CLEAR; the lease does the same when the host
-// goes quiet while anything is driven. What opens the bridges at once also shuts the valve at
+// that commanded the motion goes quiet while anything is driven. What opens the bridges at once also shuts the valve at
 // once. STOP ramps down through the slew limit and lets a running valve pulse end on time: a
 // pulse cut short half-strokes the cylinder and leaves the ball somewhere between the still
 // turning half-spheres, while the full pulse completes a shot that has already begun.
@@ -197,9 +197,23 @@ void Rig::estop(uint32_t now_ms) {
   if (state_ != PROTO_STATE_ESTOP) enter(PROTO_STATE_ESTOP, PROTO_REASON_ESTOP, now_ms);
 }
 
-void Rig::renew_lease(uint32_t now_us) {
-  lease_renewed_us_ = now_us;
+void Rig::frame_received(uint32_t now_us) {
+  frame_us_ = now_us;
+  link_lapsed_ = 0;
+}
+
+void Rig::take_lease(uint16_t token) {
+  lease_token_ = token;
+  renew_lease(token);
+}
+
+// Not inlined: take_lease() and the PING handler share it (each copy costs ~90 bytes of AVR flash).
+__attribute__((noinline)) bool Rig::renew_lease(uint16_t token) {
+  if (token != lease_token_) return false;  // a second host's keepalive keeps nothing running
+  lease_renewed_us_ = frame_us_;
   lease_lapsed_ = 0;
+  lease_renewals_++;
+  return true;
 }
 
 void Rig::tick(uint32_t now_ms, uint32_t now_us, const EncoderSnapshot snaps[RIG_MOTORS]) {
@@ -269,6 +283,7 @@ void Rig::poll(uint32_t now_ms, uint32_t now_us) {
   // real time by up to 2 ms and could not promise that.) Latched, so the µs clock's wrap after
   // 71 minutes of silence cannot revive it.
   if (now_us - lease_renewed_us_ > lease_us_) lease_lapsed_ = 1;
+  if (now_us - frame_us_ > lease_us_) link_lapsed_ = 1;
   if (lease_lapsed_ && driving()) {
     all_off();
     spin_mhz_ = 0;

@@ -25,8 +25,14 @@ class Rig {
   void clear(uint32_t now_ms, int32_t *was, int32_t *faults);
   uint8_t arm(uint32_t now_ms);
   uint8_t fire(uint32_t now_ms, int32_t *shot, int32_t *valve_ms);
-  void estop(uint32_t now_ms);        // the E-stop byte: acts before returning
-  void renew_lease(uint32_t now_us);  // any accepted frame, stamped once its last byte was read
+  void estop(uint32_t now_ms);  // the E-stop byte: acts before returning
+  // Any accepted frame, stamped once its last byte was read: the link's silence clock, and the
+  // time the lease calls below count from.
+  void frame_received(uint32_t now_us);
+  // The host lease belongs to the token of the last accepted SPIN or MOTOR (the host that
+  // commanded motion); only a PING with that token renews it (true), any other frame does not.
+  void take_lease(uint16_t token);
+  bool renew_lease(uint16_t token);
 
   void tick(uint32_t now_ms, uint32_t now_us, const EncoderSnapshot snaps[RIG_MOTORS]);
   void poll(uint32_t now_ms, uint32_t now_us);  // every main-loop pass: lease, valve pulse end
@@ -34,11 +40,12 @@ class Rig {
   uint8_t state() const { return state_; }
   // Nothing moves: motors off and the valve shut (config may change).
   bool at_rest() const;
-  // No accepted frame for more than lease_ms since the last one; until the next one.
-  bool lease_lapsed() const { return lease_lapsed_; }
+  // No accepted frame at all for more than lease_ms; until the next one (the reply cache goes).
+  bool link_lapsed() const { return link_lapsed_; }
   void status(int32_t *fields) const;  // PROTO_REC_STATUS_NFIELDS values
   uint8_t caps() const;                // PROTO_CAP_* bits
   uint32_t lease_expiries() const { return lease_expiries_; }
+  uint32_t lease_renewals() const { return lease_renewals_; }
 
  private:
   bool driving() const;
@@ -57,10 +64,13 @@ class Rig {
   int32_t spin_mhz_;
   uint32_t state_since_ms_;
   uint32_t tol_since_ms_;
-  uint32_t fired_ms_;  // when the valve last opened
-  uint32_t lease_renewed_us_;
+  uint32_t fired_ms_;          // when the valve last opened
+  uint32_t frame_us_;          // last accepted frame
+  uint32_t lease_renewed_us_;  // last renewal by the lease's token
   uint32_t lease_us_;
   uint32_t lease_expiries_;
+  uint32_t lease_renewals_;
+  uint16_t lease_token_;  // 0: nobody commanded motion since boot
   uint16_t shots_;
   uint8_t state_;
   uint8_t faults_;
@@ -69,6 +79,7 @@ class Rig {
   uint8_t in_tol_;
   uint8_t valve_open_;
   uint8_t lease_lapsed_;
+  uint8_t link_lapsed_;
   int32_t manual_ppm_[RIG_MOTORS];
 };
 

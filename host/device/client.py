@@ -39,6 +39,7 @@ from spinrig.host.device.replies import Cleared, FireReply, Hello, Spin, Status
 log = logging.getLogger(__name__)
 
 RETRANSMIT_ERRORS = frozenset({"BAD_CRC", "BAD_FRAME", "FRAME_TOO_LONG"})  # it never arrived intact
+LEASE_FIELD = "lease"  # the token SPIN, MOTOR and PING carry: only the host that commanded motion renews
 DEFAULT_LEASE_MS = 1000
 KEEPALIVE_FRACTION = 0.3  # ping every 30 % of the lease: two pings may be lost in a row
 BOOT_WAIT_S = 2.5  # optiboot runs 0.5-2 s after the DTR reset, then BOOT arrives
@@ -86,6 +87,9 @@ class Client:
         self.stale_replies = 0  # replies dropped: not the seq and request in flight (late duplicates)
         self._read_chunk = read_chunk
         self._seq = random.randrange(P.SEQ_MAX + 1)  # unlikely to echo the last seq of a previous host
+        lease = next(f for f in P.REQUESTS["PING"].args if f.name == LEASE_FIELD)
+        self.lease_token = random.randint(lease.min, lease.max)  # this connection's, sent with every renewal
+        self.lease_held = False  # the last PING renewed the lease: the motion is ours
         self._request_lock = threading.Lock()
         self._state_lock = threading.Lock()
         self._write_lock = threading.Lock()
@@ -93,7 +97,7 @@ class Client:
         self._subscribers: list = []
         self._latest: dict[str, P.Message] = {}
         self._frame_seen = threading.Event()
-        self._last_tx = 0.0
+        self._last_renewal = 0.0  # when a frame carrying the lease token last went out
         self._closing = threading.Event()
         self._keepalive: threading.Thread | None = None
         self._keepalive_stop = threading.Event()
@@ -130,11 +134,15 @@ class Client:
         """Send a request and return its ACK; NakError, DeviceTimeout, LinkError, UnsupportedRequest.
 
         Arguments are checked against the spec first (ProtocolError names the field and range).
-        On timeout the same frame (same seq) is resent `retries` times.
+        The lease token is filled in (SPIN, MOTOR, PING). On timeout the same frame (same seq) is
+        resent `retries` times.
         """
         rdef = P.REQUESTS.get(name.upper())
         if rdef is None:
             raise P.ProtocolError(f"no request {name!r}: one of {', '.join(P.REQUESTS)}")
+        renews = any(f.name == LEASE_FIELD for f in rdef.args)
+        if renews:
+            args.setdefault(LEASE_FIELD, self.lease_token)
         self._check_supported(rdef)
         timeout = self.timeout if timeout is None else timeout
         retries = self.retries if retries is None else retries
@@ -145,18 +153,23 @@ class Client:
             with self._state_lock:
                 self._pending = pending
             try:
-                return self._exchange(pending, frame, timeout, retries)
+                reply = self._exchange(pending, frame, timeout, retries, renews)
+                if rdef.name == "PING":
+                    self.lease_held = bool(reply["renewed"])
+                return reply
             finally:
                 with self._state_lock:
                     self._pending = None
                     self.stale_replies += sum(1 for m in pending.replies.queue if m is not None)
 
-    def _exchange(self, pending: _Pending, frame: bytes, timeout: float, retries: int) -> P.Message:
+    def _exchange(self, pending: _Pending, frame: bytes, timeout: float, retries: int, renews: bool) -> P.Message:
         start = time.monotonic()
         for attempt in range(retries + 1):
             self._raise_if_link_down()
             self.motion.sent(pending.name)  # when sent: a lost ACK may still have started the motors
             self._write(frame)
+            if renews:
+                self._last_renewal = time.monotonic()
             try:
                 reply = pending.replies.get(timeout=timeout)
             except queue.Empty:
@@ -199,7 +212,6 @@ class Client:
         try:
             with self._write_lock:
                 self.port.write(data)
-                self._last_tx = time.monotonic()
         except Exception as exc:
             self._link_down(exc)
             raise LinkError(f"writing to the port failed: {exc}") from exc
@@ -351,7 +363,10 @@ class Client:
         """PING in the background so the device's lease never runs out; returns the period in s.
 
         Default period: 30 % of the device's lease_ms (read with CFG_GET, 1000 ms if that fails).
-        Any request renews the lease, so a PING is only sent when nothing else was for a period.
+        Only SPIN, MOTOR and PING carry the lease token, so a PING goes out whenever none of them
+        did for a period, whatever else is sent. The device counts a PING as a renewal only while
+        this host holds the lease (it sent the last SPIN or MOTOR): a second program on the port
+        keeps nothing running.
         """
         if self._keepalive is not None:
             return self.keepalive_period
@@ -379,7 +394,7 @@ class Client:
 
     def _keepalive_loop(self, period: float):
         while not self._keepalive_stop.is_set() and self.link_error is None:
-            idle = time.monotonic() - self._last_tx
+            idle = time.monotonic() - self._last_renewal
             if idle < period:
                 self._keepalive_stop.wait(period - idle)
                 continue

@@ -7,6 +7,7 @@ port is gone (cable pulled, emulator killed) STOP cannot be sent; the firmware's
 (lease_ms) then stops the motors because the keepalive stopped with us.
 """
 
+import errno
 import os
 import signal
 import sys
@@ -32,10 +33,18 @@ def open_serial(url, baud):
     import serial
 
     try:
-        return serial.serial_for_url(url, baudrate=baud, timeout=0.05, write_timeout=1.0)
+        # exclusive: a second program on the same port would mix its frames into ours (POSIX
+        # flock; Windows opens COM ports exclusively anyway; URL transports ignore it).
+        return serial.serial_for_url(url, baudrate=baud, timeout=0.05, write_timeout=1.0, exclusive=True)
     except ValueError as exc:
         raise errors.BadInput(f"port {url}: {exc}") from exc
     except serial.SerialException as exc:
+        if exc.errno in (errno.EAGAIN, errno.EWOULDBLOCK) and "exclusively lock" in str(exc):
+            holders = ports.lock_holders(url)
+            by = f" (by pid {', '.join(map(str, holders))})" if holders else ""
+            raise errors.Unreachable(
+                f"{url} is in use{by}: another program holds the rig; end it, or use another port"
+            ) from exc
         reason = os.strerror(exc.errno) if isinstance(exc.errno, int) else " ".join(str(exc).split())
         raise errors.Unreachable(
             f"cannot open {url}: {reason}: check the cable, or choose another port with --port (`rig ports` lists them)"

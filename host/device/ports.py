@@ -1,5 +1,6 @@
 """Which serial port is the rig: an explicit port/URL, RIG_PORT, or exactly one Uno by USB VID:PID."""
 
+import os
 import sys
 
 from serial.tools import list_ports
@@ -25,6 +26,19 @@ def board_name(port):
     if port.vid is None:
         return None
     return RIG_USB_IDS.get((port.vid, port.pid))
+
+
+def lock_holders(path) -> list[int]:
+    """Pids holding an flock on the device file `path` (Linux /proc/locks); [] where not known."""
+    try:
+        st = os.stat(path)
+        inode = f"{os.major(st.st_dev):02x}:{os.minor(st.st_dev):02x}:{st.st_ino}"
+        with open("/proc/locks", encoding="ascii") as locks:
+            rows = [line.split() for line in locks]
+    except (OSError, AttributeError, ValueError):  # not Linux, not a file, no /proc
+        return []
+    # "1: FLOCK  ADVISORY  WRITE 1234 00:05:87 0 EOF": pid, then device:inode of the file
+    return sorted({int(row[4]) for row in rows if len(row) > 5 and row[1] == "FLOCK" and row[5] == inode})
 
 
 def all_ports():

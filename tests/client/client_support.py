@@ -145,7 +145,7 @@ class ScriptedDevice:
         if m.name == "HELLO":
             return P.ack("HELLO", m.seq, **self.hello_fields)
         if m.name == "PING":
-            return P.ack("PING", m.seq, uptime_ms=12345)
+            return P.ack("PING", m.seq, uptime_ms=12345, renewed=0)
         if m.name in ("STOP",):
             return P.ack("STOP", m.seq, state=IDLE)
         if m.name == "STATUS":

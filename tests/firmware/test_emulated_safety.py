@@ -166,7 +166,7 @@ def test_overspeed_latches_and_clear_recovers(rig):
 
 def test_estop_byte_mid_frame_stops_at_once_and_latches(rig):
     assert rig.spin_ready(10.0) is not None
-    frame = P.encode(P.request("SPIN", 99, spin_mhz=12000))
+    frame = P.encode(P.request("SPIN", 99, spin_mhz=12000, lease=rig.client.lease_token))
     decoder = P.FrameDecoder()
     with rig.raw_port() as port:
         rig.emu.trace(True)

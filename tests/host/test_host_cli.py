@@ -7,6 +7,7 @@ import pytest
 from host_support import scripted_rig, usb_port
 
 import spinrig.host.cli.exitcodes as errors
+from spinrig import protocol as P
 from spinrig.host.cli.main import COMMANDS, cli, main
 
 
@@ -60,7 +61,7 @@ def test_every_command_has_help_with_examples(rig, path):
 def test_main_returns_the_exit_code_instead_of_exiting(capsys):
     assert main(["spin", "abc"]) == errors.USAGE
     assert main(["--version"]) == errors.OK
-    assert "protocol 1." in capsys.readouterr().out
+    assert f"protocol {P.PROTOCOL_VERSION[0]}." in capsys.readouterr().out
 
 
 @pytest.mark.parametrize(
@@ -154,7 +155,8 @@ def test_protocol_major_mismatch_exits_4_with_the_fix(rig, scripted):
     peer = scripted(hello={"proto_major": 9})
     result = rig("--port", peer.path, "status")
     assert result.exit_code == errors.UNREACHABLE
-    assert one_line(result.stderr) == ("rig: firmware speaks protocol 9.x, this host needs 1.x: run `rig flash`")
+    major = P.PROTOCOL_VERSION[0]
+    assert one_line(result.stderr) == f"rig: firmware speaks protocol 9.x, this host needs {major}.x: run `rig flash`"
     assert [m.name for m in peer.received()] == ["HELLO"], "nothing but HELLO goes to an incompatible firmware"
 
 

@@ -172,6 +172,66 @@ def test_cable_pull_exits_4_and_the_firmware_lease_stops_the_motors(emulated_rig
     assert motor_duties(emu) == (0, 0)
 
 
+def test_a_second_rig_on_a_held_port_is_told_who_holds_it(emulated_rig, tmp_path):
+    emu = emulated_rig()
+    proc = held_spin(emu, tmp_path, 6)
+    try:
+        second = subprocess.run(
+            rig_command("--port", emu.port, "status"),
+            env=rig_environment(tmp_path),
+            capture_output=True,
+            text=True,
+            timeout=30,
+        )
+    finally:
+        proc.kill()
+        proc.wait()
+    assert second.returncode == errors.UNREACHABLE
+    lines = second.stderr.strip().splitlines()
+    assert len(lines) == 1 and f"{emu.port} is in use (by pid {proc.pid})" in lines[0]
+
+
+def test_a_second_host_polling_status_does_not_keep_a_killed_hosts_motors_running(emulated_rig, tmp_path):
+    lease_s = 1.0  # lease_ms default
+    emu = emulated_rig()
+    emu.trace(True)
+    proc = held_spin(emu, tmp_path, 10)
+    emu.wait_sim(0.5)  # its keepalive renews the lease meanwhile
+    proc.kill()  # SIGKILL: no STOP, no goodbye; only the lease can stop the motors
+    proc.wait()
+    killed = emu.ping()
+    polls = []
+    while emu.ping() - killed < 4.0:  # `rig --port PTY status` every 0.3 s, as a second program would
+        out = subprocess.run(
+            rig_command("--json", "--port", emu.port, "status"),
+            env=rig_environment(tmp_path),
+            capture_output=True,
+            text=True,
+            timeout=30,
+        )
+        assert out.returncode in (0, errors.UNREACHABLE), out.stderr  # 4: the port still closing
+        if out.returncode == 0:
+            polls.append(json.loads(out.stdout))
+        time.sleep(0.3)
+    emu.trace(False)
+    events = emu.drain_events()
+    last_rx_of_the_dead = max(e["t_end"] for e in events if e["ev"] == "rx" and e["t_end"] <= killed)
+    cut = [e["t"] for e in events if e["ev"] == "duty" and e["duty"] == 0 and e["t"] > last_rx_of_the_dead]
+    assert cut, "the motors never stopped"
+    stopped_after = max(cut) - last_rx_of_the_dead
+    talked = [e for e in events if e["ev"] == "rx" and killed < e["t_end"] < max(cut)]
+    renewals = {p["counters"]["lease_renewals"] for p in polls}
+    print(
+        f"{len(polls)} second-host polls; motors off {stopped_after:.3f} s after the dead host's last frame; "
+        f"second-host lease renewals: {max(renewals) - min(renewals)}"
+    )
+    assert len(polls) >= 3 and talked, "the second host must have talked while the motors still ran"
+    assert stopped_after <= lease_s + 0.01
+    assert len(renewals) == 1, "a second host's frames renewed the lease"
+    assert polls[-1]["state"] == "IDLE" and motor_duties(emu) == (0, 0)
+    assert polls[-1]["counters"]["lease_expiries"] >= 1
+
+
 def test_emulator_killed_exits_4_with_one_line(emulated_rig, tmp_path):
     emu = emulated_rig()
     proc = held_spin(emu, tmp_path, 6)

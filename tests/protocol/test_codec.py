@@ -14,15 +14,18 @@ def test_version_and_hash_come_from_the_spec():
 
 
 def test_request_builder_checks_ranges_and_names_the_field_and_range():
-    assert P.encode(P.request("SPIN", 3, spin_mhz=-16000)) == b"$3,SPIN,-16000*" + b"%04X\n" % P.crc16(b"3,SPIN,-16000")
+    spin = P.encode(P.request("SPIN", 3, spin_mhz=-16000, lease=9))
+    assert spin == b"$3,SPIN,-16000,9*" + b"%04X\n" % P.crc16(b"3,SPIN,-16000,9")
     with pytest.raises(P.ProtocolError, match=r"SPIN: spin_mhz=16001 is outside -16000\.\.16000 mHz"):
-        P.request("SPIN", 1, spin_mhz=16001)
-    with pytest.raises(P.ProtocolError, match=r"MOTOR: missing duty_pm \(expects motor, duty_pm\)"):
-        P.request("MOTOR", 1, motor=0)
+        P.request("SPIN", 1, spin_mhz=16001, lease=9)
+    with pytest.raises(P.ProtocolError, match=r"MOTOR: missing duty_pm \(expects motor, duty_pm, lease\)"):
+        P.request("MOTOR", 1, motor=0, lease=9)
+    with pytest.raises(P.ProtocolError, match=r"PING: lease=0 is outside 1\.\.65535"):
+        P.request("PING", 1, lease=0)
     with pytest.raises(P.ProtocolError, match=r"PING: unknown speed"):
-        P.request("PING", 1, speed=3)
+        P.request("PING", 1, lease=9, speed=3)
     with pytest.raises(P.ProtocolError, match=r"must be an integer, got 1\.5"):
-        P.request("SPIN", 1, spin_mhz=1.5)
+        P.request("SPIN", 1, spin_mhz=1.5, lease=9)
     with pytest.raises(P.ProtocolError, match=r"must be an integer, got True"):
         P.request("TEL_RATE", 1, period_ms=True)
     with pytest.raises(P.ProtocolError, match=r"no request 'SPINN'"):
@@ -59,7 +62,7 @@ def test_nak_by_error_name_or_code():
 
 def test_encode_refuses_messages_the_builders_would_not_make():
     with pytest.raises(P.ProtocolError, match="outside"):
-        P.encode(P.Message("request", 1, "SPIN", {"spin_mhz": 10**6}, "SPIN"))
+        P.encode(P.Message("request", 1, "SPIN", {"spin_mhz": 10**6, "lease": 9}, "SPIN"))
     with pytest.raises(P.ProtocolError, match="unknown message kind"):
         P.encode(P.Message("reply", 1, "SPIN", {}))
 
@@ -87,7 +90,7 @@ def test_config_key_metadata_by_name_or_id():
 def test_decoder_counts_every_drop_and_reports_lines():
     lines = []
     decoder = P.FrameDecoder(on_line=lambda line, outcome, message: lines.append((line, outcome)))
-    good = P.encode(P.request("PING", 1))
+    good = P.encode(P.request("PING", 1, lease=9))
     bad_crc = good[:-3] + (b"0" if good[-3:-2] != b"0" else b"1") + good[-2:]
     out = decoder.feed(b"xx" + good + bad_crc + b"$" + b"9" * 200 + b"\n" + good)
     assert [m.name for m in out] == ["PING", "PING"]
@@ -107,5 +110,5 @@ def test_decoder_reset_forgets_a_partial_line_but_keeps_counters():
 
 
 def test_message_str_is_one_readable_line():
-    assert str(P.ack("PING", 4, uptime_ms=1234)) == "#4 ACK PING uptime_ms=1234"
+    assert str(P.ack("PING", 4, uptime_ms=1234, renewed=0)) == "#4 ACK PING uptime_ms=1234 renewed=0"
     assert str(P.nak(None, 4, "BAD_CRC")) == "#4 NAK ? BAD_CRC"

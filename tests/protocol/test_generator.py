@@ -82,7 +82,7 @@ def test_generation_writes_every_output_and_is_deterministic(tmp_path):
         ([("code = 2\n", "code = 1\n")], "duplicate value 1"),
         ([("default = 1000\n", "default = 50000\n")], "config.lease_ms: default 50000 is outside 100..10000"),
         ([('kind = "enum:reasons"', 'kind = "enum:colours"')], "kind 'enum:colours' is not"),
-        ([("max_frame_bytes = 128", "max_frame_bytes = 96")], "ACK COUNTERS can be 111 bytes long, more than 96"),
+        ([("max_frame_bytes = 128", "max_frame_bytes = 96")], "ACK COUNTERS can be 122 bytes long, more than 96"),
         ([('max = 2147483647, unit = "ms"', 'max = 4294967295, unit = "ms"')], "4294967295 is outside"),
         ([("default = 20\n", "dfault = 20\n")], "unknown key(s) dfault"),
         ([('fields = "status"', 'fields = "telemetry"')], "no record named 'telemetry'"),

@@ -93,8 +93,15 @@ void SimRig::feed(const std::string &bytes) {
 
 std::string SimRig::encode(const char *name, const std::vector<int32_t> &args, int seq) {
   if (seq < 0) seq = next_seq++;
+  std::vector<int32_t> full = args;
+  std::string request = name;
+  int lease_arg = request == "PING"    ? PROTO_ARG_PING_LEASE
+                  : request == "SPIN"  ? PROTO_ARG_SPIN_LEASE
+                  : request == "MOTOR" ? PROTO_ARG_MOTOR_LEASE
+                                       : -1;
+  if (lease_arg >= 0 && args.size() == (size_t)lease_arg) full.push_back(lease_token);
   char line[PROTO_MAX_FRAME_BYTES + 1];
-  size_t n = frame_format(line, sizeof line, (uint8_t)seq, name, NULL, args.data(), (uint8_t)args.size());
+  size_t n = frame_format(line, sizeof line, (uint8_t)seq, name, NULL, full.data(), (uint8_t)full.size());
   return std::string(line, n);
 }
 

@@ -37,6 +37,7 @@ class SimRig {
   void run_ms(uint32_t ms);
   void step_us(uint32_t us);            // in whole 100 µs plant steps
   void feed(const std::string &bytes);  // into core_rx_byte, at the current time
+  // SPIN, MOTOR and PING given all but their last argument get lease_token as it.
   std::string encode(const char *name, const std::vector<int32_t> &args, int seq = -1);
   // Sends a request and runs until its reply arrives (at most 2 s); the reply, or name "" if none.
   Frame request(const char *name, const std::vector<int32_t> &args = {});
@@ -54,6 +55,7 @@ class SimRig {
   bool keepalive = true;  // PING every 300 ms inside run_ms, like the host client
   uint64_t now_us = 0;
   uint8_t next_seq = 0;
+  int32_t lease_token = 4242;  // this host's (PROTOCOL.md, "The host lease")
 
  private:
   std::vector<Frame> log_;

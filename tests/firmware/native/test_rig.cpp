@@ -239,6 +239,32 @@ TEST(lease_expiry_stops_the_motors_never_before_lease_ms) {
   CHECK_EQ(rig.request("COUNTERS").fields[PROTO_REPLY_COUNTERS_LEASE_EXPIRIES], 1);
 }
 
+TEST(only_the_host_that_commanded_motion_renews_the_lease) {
+  SimRig rig;
+  rig.keepalive = false;
+  CHECK(rig.request("SPIN", {10000}).name == "ACK");  // the lease goes to token 4242
+  uint64_t commanded = rig.now_us;
+  rig.run_ms(100);
+  CHECK(board.duty_ppm[0] > 0);
+  rig.lease_token = 777;  // a second program on the line: its PINGs and STATUS are answered only
+  bool renewed = false;
+  while (board.duty_ppm[0] != 0 && rig.now_us - commanded < 3000000) {
+    Frame pong = rig.request("PING");
+    CHECK(pong.name == "ACK");
+    renewed = renewed || pong.fields[PROTO_REPLY_PING_RENEWED] != 0;
+    CHECK(rig.request("STATUS").name == "ACK");
+    rig.run_ms(200);
+  }
+  CHECK(!renewed);
+  CHECK(rig.now_us - commanded <= PROTO_CFG_LEASE_MS_DEFAULT * 1000ull + 210000);
+  CHECK_EQ(rig.last_event("STATE").fields[2], PROTO_REASON_LEASE_EXPIRED);
+  rig.lease_token = 4242;
+  CHECK(rig.request("SPIN", {10000}).name == "ACK");  // the owner back: its PINGs renew
+  CHECK_EQ(rig.request("PING").fields[PROTO_REPLY_PING_RENEWED], 1);
+  Frame counters = rig.request("COUNTERS");
+  CHECK_EQ(counters.fields[PROTO_REPLY_COUNTERS_LEASE_RENEWALS], 3);  // SPIN, SPIN, PING
+}
+
 TEST(lease_runs_out_only_after_lease_ms_exactly) {
   SimRig rig;
   rig.keepalive = false;

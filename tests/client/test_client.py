@@ -126,6 +126,27 @@ def test_keepalive_pings_well_within_the_lease_and_stops_on_request(device, open
     assert len(device.frames) == count
 
 
+def test_keepalive_pings_with_the_connections_token_however_busy_the_link_is(device, open_client):
+    device.config[P.config_key("lease_ms").id] = 500
+    client = open_client(device)
+    client.start_keepalive()
+    client.spin(3.0)
+    end = time.monotonic() + 1.0
+    while time.monotonic() < end:  # STATUS renews nothing: the keepalive must ping all the same
+        client.status()
+    client.stop_keepalive()
+    pings = [(t, m) for t, _, m in device.frames if m.name == "PING"]
+    assert len(pings) >= 5
+    assert {m["lease"] for _, m in pings} == {device.received("SPIN")[0]["lease"]} == {client.lease_token}
+    renewals = [t for t, _, m in device.frames if m.name in ("SPIN", "PING")]
+    assert max(b - a for a, b in zip(renewals, renewals[1:])) < 0.5
+
+
+def test_each_connection_picks_its_own_lease_token(device, open_client):
+    tokens = {open_client(device).lease_token for _ in range(8)}
+    assert len(tokens) > 1 and all(1 <= t <= 65535 for t in tokens)
+
+
 def test_keepalive_defaults_to_1000_ms_when_lease_ms_cannot_be_read(device, open_client):
     device.handlers["CFG_GET"] = lambda m: P.nak("CFG_GET", m.seq, "UNKNOWN_KEY")
     client = open_client(device)

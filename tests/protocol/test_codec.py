@@ -41,6 +41,10 @@ def test_config_values_are_checked_against_their_key():
         P.request("CFG_SET", 1, key=lease.id, value=99)
     with pytest.raises(P.ProtocolError, match=r"key=200 is no config key id"):
         P.request("CFG_GET", 1, key=200)
+    pin = P.config_key("valve_pin")
+    assert P.request("CFG_SET", 1, key=pin.id, value=12)["value"] == 12
+    with pytest.raises(P.ProtocolError, match=r"value=13 is outside valve_pin's range 0, 8, 11, 12, 14\.\.19 pin"):
+        P.request("CFG_SET", 1, key=pin.id, value=13)
 
 
 def test_enum_and_bit_fields_accept_only_table_values():

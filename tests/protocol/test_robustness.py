@@ -18,7 +18,7 @@ def _field_values(draw, fields):
     for f in fields:
         if f.kind == "config_value":
             key = CONFIG_BY_ID[values["key"]]
-            values[f.name] = draw(st.integers(key.min, key.max))
+            values[f.name] = draw(st.sampled_from(key.values) if key.values else st.integers(key.min, key.max))
         elif f.kind == "enum:config":
             values[f.name] = draw(st.sampled_from(sorted(CONFIG_BY_ID)))
         elif f.kind.startswith("enum:"):

@@ -30,6 +30,12 @@ class NotReadyInTime(RigError):
     """The rig did not reach READY in time."""
 
 
+class NotMeasured(RigError):
+    """The input was fine but the measurement failed (a video without a ball): exit 3."""
+
+    exit_code = NOT_READY
+
+
 class Unreachable(RigError):
     """No device, no HELLO, a lost connection."""
 

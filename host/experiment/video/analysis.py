@@ -1,0 +1,263 @@
+"""`analyse(path)`: one shot's video in, distance to the 2nd bounce, bounces and spin out (a plain result)."""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import asdict, dataclass, field
+
+import numpy as np
+
+from spinrig.host.base.errors import BadInput, NotMeasured
+from spinrig.host.experiment.video import bounces as bounce_fit
+from spinrig.host.experiment.video import calibration
+from spinrig.host.experiment.video.decode import PHONE_FPS_BELOW, open_video
+from spinrig.host.experiment.video.spin import fit_rate, marker_angle
+from spinrig.host.experiment.video.track import track
+
+BALL_RADIUS_M = 0.0325  # the sim's `radius` and its uncertainty (sim/params.py)
+BALL_RADIUS_UNC_M = 0.0001
+G = 9.81
+CONTACT_TIME_S = 0.004  # the sim's contact_time: gravity's share of the normal impulse
+ORIGIN_REST_PX = 0.1  # the resting ball's centroid, averaged over its whole silhouette
+ORIGIN_GIVEN_PX = 0.5  # a clicked --origin
+ROLLING_SLIP_MPS = 0.1  # slower slip after a bounce: the ball reached rolling, friction is a lower bound
+
+
+@dataclass
+class VideoResult:
+    """Everything measured from one video; None where it could not be measured (see warnings)."""
+
+    file: str
+    fps: float
+    fps_source: str  # container | --fps
+    frames: int
+    width: int
+    height: int
+    scale_px_per_m: float
+    scale_source: str  # ruler | scale | ball
+    ball_radius_px: float
+    origin_px: list
+    origin_source: str  # rest | --origin | first-seen
+    launch_frame: int | None
+    launch_speed_mps: float | None
+    launch_angle_deg: float | None
+    spin_hz: float | None
+    spin_unc_hz: float | None
+    spin_after_hz: float | None
+    spin_after_unc_hz: float | None
+    first_bounce_m: float | None
+    first_bounce_unc_m: float | None
+    second_bounce_m: float | None
+    second_bounce_unc_m: float | None
+    bounces: list
+    warnings: list
+    analysis_s: float
+    details: dict = field(default_factory=dict, repr=False)  # arrays for --plot and --track, not in JSON
+
+    def to_dict(self):
+        doc = asdict(self)
+        doc.pop("details")
+        return doc
+
+
+def _fps(info, fps, warnings):
+    if fps is not None:
+        if not (fps > 0 and math.isfinite(fps)):
+            raise BadInput("--fps: give the camera's frame rate, more than 0 (e.g. 240)")
+        return float(fps), "--fps"
+    rate = info.container_fps
+    if not (rate > 0 and math.isfinite(rate)):
+        raise BadInput(f"{info.path}: the file gives no frame rate: give the camera's with --fps (e.g. --fps 240)")
+    if rate < PHONE_FPS_BELOW:
+        warnings.append(
+            f"the file says {rate:g} fps: a phone's slow motion is often stored so; "
+            "give the capture rate with --fps (e.g. --fps 240) or every speed and spin is off"
+        )
+    return rate, "container"
+
+
+def _calibration(ruler, ruler_m, scale, radius_px, warnings):
+    if ruler is not None and scale is not None:
+        raise BadInput("give either --ruler (with --ruler-m) or --scale, not both")
+    if ruler is not None:
+        if ruler_m is None:
+            raise BadInput("--ruler needs --ruler-m: the distance in metres between the two points")
+        return calibration.from_ruler(ruler, ruler_m)
+    if scale is not None:
+        return calibration.from_scale(scale)
+    cal = calibration.from_ball(radius_px, BALL_RADIUS_M, BALL_RADIUS_UNC_M)
+    warnings.append(
+        f"no --ruler or --scale: the scale ({cal.px_per_m:.1f} px/m) is estimated from the ball's "
+        f"{2 * BALL_RADIUS_M * 1000:.0f} mm diameter, +-{100 * cal.rel_unc:.1f} %: give --ruler for millimetres"
+    )
+    return cal
+
+
+def _launch(t, u, v, t_first, t_end):
+    """(time, (u', v') px/s) where the first flight leaves the origin: a cubic through the whole flight."""
+    pick = (t > t_first) & (t < t_end)
+    if pick.sum() < 8:
+        return None
+    cu = np.polyfit(t[pick], u[pick], 3)
+    cv = np.polyfit(t[pick], v[pick], 3)
+    roots = [r.real for r in np.roots(cu) if abs(r.imag) < 1e-9] if abs(cu[0]) > 0 else []
+    near = [r for r in roots if t_first - 0.05 <= r <= t[pick][0] + 1e-9]
+    t0 = max(near) if near else t[pick][0]
+    return t0, (np.polyval(np.polyder(cu), t0), np.polyval(np.polyder(cv), t0))
+
+
+def _spin(tr, frames_idx, t, radius_px, forward_sign):
+    angles, elong = [], []
+    for i in frames_idx:
+        crop, _ = tr.crops[i]
+        centre = (tr.x[i] - crop.box[0], tr.y[i] - crop.box[1])
+        a, e = marker_angle(crop.pixels, centre, radius_px)
+        angles.append(a)
+        elong.append(e)
+    return fit_rate(frames_idx, t, angles, elong, forward_sign)
+
+
+def _bounce_doc(fit, cal, spin_in, spin_out, number, warnings):
+    s = cal.px_per_m
+    vx_in, vy_in = fit.v_in[0] / s, fit.v_in[1] / s
+    vx_out, vy_out = fit.v_out[0] / s, fit.v_out[1] / s
+    e_y = -vy_out / vy_in if vy_in < 0 else None
+    mu = abs(vx_out - vx_in) / (vy_out - vy_in + G * CONTACT_TIME_S) if vy_out > vy_in else None
+    if mu is not None and spin_in is not None and spin_out is not None:
+        slip_out = vx_out - BALL_RADIUS_M * 2 * math.pi * spin_out
+        if abs(slip_out) < ROLLING_SLIP_MPS:
+            warnings.append(f"bounce {number}: the ball left it rolling, so friction stopped early: mu >= {mu:.3f}")
+    return dict(
+        t_s=fit.t_s, x_m=None, vx_in=vx_in, vy_in=vy_in, vx_out=vx_out, vy_out=vy_out, e_y=e_y, mu=mu, unc_m=None
+    )
+
+
+def analyse(path, *, fps=None, ruler=None, ruler_m=None, scale=None, origin=None) -> VideoResult:
+    """Measures one shot's video (see host/EXPERIMENT.md, "Measuring a shot from video")."""
+    start = time.perf_counter()
+    warnings = []
+    if ruler is not None and scale is not None:
+        raise BadInput("give either --ruler (with --ruler-m) or --scale, not both")
+    if ruler is not None:
+        calibration.from_ruler(ruler, ruler_m if ruler_m is not None else 1.0)  # refuse a bad ruler before decoding
+    cap, info, first = open_video(path)
+    try:
+        rate, fps_source = _fps(info, fps, warnings)
+        tr = track(cap, first)
+    finally:
+        cap.release()
+    seen = np.isfinite(tr.x)
+    if not seen.any():
+        raise NotMeasured(
+            f"{info.path}: no moving ball found in any of its {tr.n_frames} frames: "
+            "film from a fixed tripod with the whole flight in view"
+        )
+    whole = seen & ~tr.partial
+    radius_px = tr.rest_radius_px or float(np.median(np.sqrt(tr.area[whole] / np.pi))) if whole.any() else 0.0
+    if not radius_px:
+        raise NotMeasured(f"{info.path}: the ball is never seen whole: keep the whole flight in the picture")
+    cal = _calibration(ruler, ruler_m, scale, radius_px, warnings)
+
+    if origin is not None:
+        ox, oy = (float(v) for v in origin)
+        origin_source, origin_unc = "--origin", ORIGIN_GIVEN_PX
+    elif tr.rest_px is not None and tr.launch_frame and tr.launch_frame > 1:
+        (ox, oy), origin_source, origin_unc = tr.rest_px, "rest", ORIGIN_REST_PX
+    else:
+        first_seen = int(np.flatnonzero(whole)[0])
+        ox, oy = tr.x[first_seen], tr.y[first_seen]
+        origin_source, origin_unc = "first-seen", 2.0
+        warnings.append("the ball was not seen at rest in the launcher: distances are from where it was first seen")
+    idx = np.flatnonzero(whole)
+    cal = cal.toward(tr.x[idx[-1]] - tr.x[idx[0]])
+    t = idx / rate
+    u, v = cal.along(tr.x[idx] - ox, tr.y[idx] - oy)
+    period = 1.0 / rate
+    t_first = (tr.launch_frame or 0) / rate
+
+    found = bounce_fit.candidates(t, v, radius_px)
+    fits = []
+    lo = t_first + 0.5 * period
+    for n, j in enumerate(found[:2]):
+        hi = 0.5 * (t[j] + t[found[n + 1]]) if n + 1 < len(found) else math.inf
+        fits.append(bounce_fit.fit(t, u, v, j, lo, hi))
+        lo = 0.5 * (t[j] + t[found[n + 1]]) if n + 1 < len(found) else lo
+    while len(fits) < 2:
+        fits.append(None)
+    last_seen = int(np.flatnonzero(seen)[-1])
+    left_frame = tr.partial[last_seen] or last_seen < tr.n_frames - 2
+    for n, f in enumerate(fits, 1):
+        if f is None:
+            why = (
+                f"the ball left the frame at {last_seen / rate:.3f} s before bounce {n} (or right after it)"
+                if left_frame
+                else f"bounce {n} not seen: the clip ends first"
+            )
+            warnings.append(f"{why}: widen the view or move the camera back")
+            break
+
+    launch = _launch(t, u, v, t_first, fits[0].t_s - period if fits[0] else math.inf)
+    speed = angle = None
+    if launch is not None:
+        speed = math.hypot(*launch[1]) / cal.px_per_m
+        angle = math.degrees(math.atan2(launch[1][1], launch[1][0]))
+    else:
+        warnings.append("too few frames of the first flight to measure the launch")
+
+    forward_sign = 1.0 if cal.forward[0] >= 0 else -1.0
+    t_b1 = fits[0].t_s if fits[0] else math.inf
+    t_b2 = fits[1].t_s if fits[1] else math.inf
+    in_flight1 = (t > t_first + period) & (t < t_b1 - 1.5 * period)
+    spin1 = _spin(tr, idx[in_flight1], t[in_flight1], radius_px, forward_sign)
+    spin2 = None
+    if fits[0]:
+        in_flight2 = (t > t_b1 + 1.5 * period) & (t < t_b2 - 1.5 * period)
+        spin2 = _spin(tr, idx[in_flight2], t[in_flight2], radius_px, forward_sign)
+    if spin1.hz is None:
+        warnings.append(f"spin not measured: {spin1.why} (draw a black line around the ball)")
+
+    bounce_docs = []
+    spins = (spin1.hz, spin2.hz if spin2 else None, None)
+    distance_unc = []
+    for n, f in enumerate(fits):
+        if f is None:
+            break
+        doc = _bounce_doc(f, cal, spins[n], spins[n + 1], n + 1, warnings)
+        x_m = f.u_px / cal.px_per_m
+        doc["x_m"] = x_m
+        doc["unc_m"] = math.hypot(math.hypot(f.u_unc_px, origin_unc) / cal.px_per_m, x_m * cal.rel_unc)
+        bounce_docs.append(doc)
+        distance_unc.append(doc["unc_m"])
+    d = [b["x_m"] for b in bounce_docs] + [None, None]
+    unc = distance_unc + [None, None]
+    return VideoResult(
+        file=str(info.path),
+        fps=rate,
+        fps_source=fps_source,
+        frames=tr.n_frames,
+        width=info.width,
+        height=info.height,
+        scale_px_per_m=cal.px_per_m,
+        scale_source=cal.method,
+        ball_radius_px=radius_px,
+        origin_px=[float(ox), float(oy)],
+        origin_source=origin_source,
+        launch_frame=tr.launch_frame,
+        launch_speed_mps=speed,
+        launch_angle_deg=angle,
+        spin_hz=spin1.hz,
+        spin_unc_hz=spin1.unc_hz,
+        spin_after_hz=spin2.hz if spin2 else None,
+        spin_after_unc_hz=spin2.unc_hz if spin2 else None,
+        first_bounce_m=d[0],
+        first_bounce_unc_m=unc[0],
+        second_bounce_m=d[1],
+        second_bounce_unc_m=unc[1],
+        bounces=bounce_docs,
+        warnings=warnings,
+        analysis_s=time.perf_counter() - start,
+        details=dict(
+            track=tr, calibration=cal, t=t, u=u, v=v, index=idx, fits=fits, spins=(spin1, spin2), launch=launch
+        ),
+    )

@@ -1,0 +1,106 @@
+"""Bounce points to a fraction of a frame: the flights before and after fitted together, meeting at the contact.
+
+Near a bounce each flight is a smooth curve (gravity, drag and lift change little in a tenth of
+a second), so the centre's forward and up coordinates are fitted with one quadratic on each
+side that share their value at the contact time t_b (the bounce is instantaneous in position).
+t_b is the time that fits best; the slopes either side are the velocities in and out. Frames
+within a frame period of the contact are left out (their exposure may hold the contact).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.optimize import minimize_scalar
+
+WINDOW_S = 0.1  # each side of a bounce
+MIN_SIDE = 5  # frames each side a fit needs
+
+
+@dataclass(frozen=True)
+class BounceFit:
+    t_s: float
+    u_px: float
+    v_px: float
+    v_in: tuple  # (forward, up) px/s
+    v_out: tuple
+    u_unc_px: float  # standard uncertainty of the contact's forward position
+    coef: tuple  # (u coefficients, v coefficients) of the joint model, for pictures
+    frames: np.ndarray
+
+
+def candidates(t, v, radius_px, span=4):
+    """Frame positions (indices into t) of the lowest points where the ball comes down and goes up again."""
+    found = []
+    n = len(v)
+    for j in range(span, n - span):
+        if t[j + span] - t[j - span] > (2 * span + 0.5) * _period(t):
+            continue  # a gap in the track: not seen through the bounce
+        window = v[j - span : j + span + 1]
+        if v[j] != window.min():
+            continue
+        if v[j - span] - v[j] > 0.5 * radius_px and v[j + span] - v[j] > 0.5 * radius_px:
+            if not found or j - found[-1] > 2 * span:
+                found.append(j)
+    return found
+
+
+def _period(t):
+    return float(np.median(np.diff(t))) if len(t) > 1 else 1.0
+
+
+def _design(tau):
+    before, after = np.minimum(tau, 0.0), np.maximum(tau, 0.0)
+    return np.stack([np.ones_like(tau), before, before**2, after, after**2], axis=1)
+
+
+def _solve(t, u, v, tb):
+    x = _design(t - tb)
+    cu, ru, *_ = np.linalg.lstsq(x, u, rcond=None)
+    cv, rv, *_ = np.linalg.lstsq(x, v, rcond=None)
+    ssr = float(((x @ cu - u) ** 2).sum() + ((x @ cv - v) ** 2).sum())
+    return cu, cv, ssr, x
+
+
+def fit(t, u, v, j, lo_s, hi_s):
+    """BounceFit around track position j, using only samples with lo_s < t < hi_s; None if too few."""
+    period = _period(t)
+    t_guess = t[j]
+    for _ in range(2):
+        near = (np.abs(t - t_guess) > 1.0 * period) & (np.abs(t - t_guess) < WINDOW_S) & (t > lo_s) & (t < hi_s)
+        ts, us, vs = t[near], u[near], v[near]
+        if (ts < t_guess).sum() < MIN_SIDE or (ts > t_guess).sum() < MIN_SIDE:
+            return None
+        best = minimize_scalar(
+            lambda tb: _solve(ts, us, vs, tb)[2],
+            bounds=(t_guess - 1.0 * period, t_guess + 1.0 * period),
+            method="bounded",
+            options={"xatol": 1e-7},
+        )
+        t_guess = float(best.x)
+    cu, cv, ssr, x = _solve(ts, us, vs, t_guess)
+    dof = max(2 * len(ts) - 10, 1)
+    cov = np.linalg.inv(x.T @ x) * (ssr / dof)
+    sigma_value = math.sqrt(cov[0, 0])
+    vy_in, vy_out = cv[1], cv[3]
+    sigma_t = sigma_value / max(0.5 * (abs(vy_in) + abs(vy_out)), 1e-9)
+    vx = 0.5 * (cu[1] + cu[3])
+    u_unc = math.hypot(sigma_value, vx * sigma_t)
+    return BounceFit(
+        t_s=t_guess,
+        u_px=float(cu[0]),
+        v_px=float(cv[0]),
+        v_in=(float(cu[1]), float(cv[1])),
+        v_out=(float(cu[3]), float(cv[3])),
+        u_unc_px=u_unc,
+        coef=(tuple(cu), tuple(cv)),
+        frames=np.flatnonzero(near),
+    )
+
+
+def evaluate(coef, tb, t):
+    """The joint model's (u, v) at times t, for drawing the fitted flights."""
+    x = _design(np.asarray(t, float) - tb)
+    return x @ np.asarray(coef[0]), x @ np.asarray(coef[1])

@@ -1,0 +1,287 @@
+"""The ball in every frame, from its silhouette against the static scene, to sub-pixel precision.
+
+One decoding pass. The camera is fixed, so the first frame is the scene; what differs from it
+(after the frame's overall brightness is matched, which removes mains-light flicker) is the
+ball. The first frame also holds the ball at rest in the launcher: once the ball has flown, the
+place it left differs from the first frame by a ball-sized "ghost" that stays put. The ghost
+gives the rest position (the origin) and radius, and the scene behind it comes from a later
+frame. Each frame's differing blobs are found on a reduced copy (cheap), and only small
+full-resolution crops around them are kept; after the pass every crop is compared with the
+clean scene, and the ball's centre is the centroid of its filled silhouette (its outline, not
+its brightness: the lit side is not the centre).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from spinrig.host.experiment.video.decode import cv2_module, frames
+
+WORK_HEIGHT = 180  # rows (about) of the reduced copy blobs are found on: every k-th pixel
+MAX_BLOBS = 4  # per frame: the ball, the ghost, and a little room for noise
+EDGE_LEVEL = 0.5  # of the ball's contrast with the scene: where its outline is drawn
+
+
+@dataclass
+class Crop:
+    frame: int
+    box: tuple  # x0, y0, x1, y1 in full-resolution pixels
+    pixels: np.ndarray  # BGR uint8
+    gain: float
+
+
+@dataclass
+class Track:
+    """Per-frame ball centres in pixels (NaN where the ball was not seen whole)."""
+
+    n_frames: int
+    width: int
+    height: int
+    x: np.ndarray
+    y: np.ndarray
+    area: np.ndarray
+    partial: np.ndarray  # the silhouette touched the frame's edge (not a whole ball)
+    crops: dict = field(default_factory=dict)  # frame -> (Crop, mask) of the ball
+    rest_px: tuple | None = None  # the ball's centre in the launcher (from the ghost)
+    rest_radius_px: float | None = None
+    launch_frame: int | None = None
+    scene: np.ndarray | None = None  # the clean scene (BGR), for pictures
+    first_frame: np.ndarray | None = None
+
+
+def _gain(small, ref_mean):
+    return float(sum(cv2_module().mean(small)[:3])) / ref_mean if ref_mean > 0 else 1.0
+
+
+def _difference(cv2, image, ref, gain):
+    """Per-pixel colour distance (sum over channels, saturating at 255) of image from ref * gain."""
+    d = cv2.absdiff(image, cv2.convertScaleAbs(ref, alpha=gain))
+    return cv2.transform(d, np.ones((1, 3), np.float32))
+
+
+def _blobs(cv2, diff, threshold, min_area):
+    """The largest regions of diff above threshold: [(stats row, centroid)] in diff's pixels."""
+    _, mask = cv2.threshold(diff, threshold, 255, cv2.THRESH_BINARY)
+    mask = mask.astype(np.uint8, copy=False)
+    if not cv2.countNonZero(mask):
+        return []
+    bx, by, bw, bh = cv2.boundingRect(mask)  # label only where something differs: most frames hold one ball
+    n, _, stats, centroids = cv2.connectedComponentsWithStats(mask[by : by + bh, bx : bx + bw], connectivity=8)
+    found = []
+    for i in range(1, n):
+        if stats[i, cv2.CC_STAT_AREA] >= min_area:
+            row = stats[i].copy()
+            row[0] += bx
+            row[1] += by
+            found.append((row, centroids[i] + (bx, by)))
+    found.sort(key=lambda s: -s[0][cv2.CC_STAT_AREA])
+    return found[:MAX_BLOBS]
+
+
+def _noise_threshold(diff):
+    """A colour-distance threshold well above the sensor noise and compression of this video."""
+    return float(max(18.0, 3.0 * np.percentile(diff, 99.5)))
+
+
+def collect(cap, first):
+    """One pass: blobs per frame on a reduced copy, full-resolution crops around them.
+
+    Returns (blob lists per frame, crops per frame, first frame, reduction factor, small threshold).
+    """
+    cv2 = cv2_module()
+    h, w = first.shape[:2]
+    k = max(1, round(h / WORK_HEIGHT))
+    ref_small = np.ascontiguousarray(first[::k, ::k])
+    ref_mean = float(sum(cv2.mean(ref_small)[:3]))
+    margin = 2 * k + 3
+    threshold = None
+    blobs, crops = [], []
+    for i, frame in enumerate(frames(cap, first)):
+        small = np.ascontiguousarray(frame[::k, ::k])
+        gain = _gain(small, ref_mean)
+        diff = _difference(cv2, small, ref_small, gain)
+        if threshold is None and i > 0:
+            threshold = _noise_threshold(diff)
+        found = _blobs(cv2, diff, threshold, 2) if threshold is not None else []
+        frame_crops = []
+        for stats, centroid in found:
+            x0, y0, bw, bh = (int(v) for v in stats[:4])
+            box = (
+                max(x0 * k - margin, 0),
+                max(y0 * k - margin, 0),
+                min((x0 + bw) * k + margin, w),
+                min((y0 + bh) * k + margin, h),
+            )
+            frame_crops.append(Crop(i, box, frame[box[1] : box[3], box[0] : box[2]].copy(), gain))
+        blobs.append([(np.asarray(c) * k, int(s[4]) * k * k) for s, c in found])
+        crops.append(frame_crops)
+    return blobs, crops, k, threshold
+
+
+def _ghost(blobs, k):
+    """(centre, frames) of the blob that stays put across many frames: where the ball rested."""
+    points = [(i, c) for i, frame_blobs in enumerate(blobs) for c, _ in frame_blobs]
+    if not points:
+        return None, []
+    centres = np.array([c for _, c in points])
+    best, best_count = None, 0
+    for c in centres[:: max(1, len(centres) // 200)]:
+        near = np.linalg.norm(centres - c, axis=1) < 1.5 * k
+        count = int(near.sum())
+        if count > best_count:
+            best, best_count = centres[near].mean(axis=0), count
+    frames_with = sorted({i for i, c in points if np.linalg.norm(c - best) < 1.5 * k})
+    # a real ghost persists from some frame to the end of the clip, far longer than the ball stays anywhere
+    if len(frames_with) < max(12, len(blobs) // 4):
+        return None, []
+    return best, frames_with
+
+
+def _largest_filled(cv2, diff, threshold, close_px):
+    _, mask = cv2.threshold(diff, threshold, 1, cv2.THRESH_BINARY)
+    mask = mask.astype(np.uint8)
+    if close_px >= 2:
+        kernel = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (close_px | 1, close_px | 1))
+        mask = cv2.morphologyEx(mask, cv2.MORPH_CLOSE, kernel)
+    contours, _ = cv2.findContours(mask, cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_NONE)
+    if not contours:
+        return None
+    filled = np.zeros_like(mask)
+    cv2.drawContours(filled, [max(contours, key=cv2.contourArea)], -1, 1, thickness=-1)
+    return filled
+
+
+def _silhouette(cv2, pixels, ref, gain, threshold, close_px):
+    """Filled mask (uint8 0/1) of the largest region differing from the scene, or None.
+
+    Found at the noise threshold first, then cut again at EDGE_LEVEL of the contrast of the
+    ball's darkest side: the outline then sits where the ball covers about that fraction of a
+    pixel even there, whatever the colours, and compression's ringing around it is left out.
+    """
+    d = cv2.absdiff(pixels, cv2.convertScaleAbs(ref, alpha=gain)).astype(np.float32)
+    diff = cv2.transform(d, np.ones((1, 3), np.float32))
+    mask = _largest_filled(cv2, diff, threshold, close_px)
+    if mask is None:
+        return None
+    inner = cv2.erode(mask, cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (close_px | 1, close_px | 1)))
+    if inner.any():
+        contrast = float(np.percentile(diff[inner > 0], 5))  # the ball's darkest side against the scene
+        if EDGE_LEVEL * contrast > threshold:
+            mask = _largest_filled(cv2, diff, EDGE_LEVEL * contrast, close_px)
+    return mask
+
+
+def _centroid(cv2, mask):
+    m = cv2.moments(mask, binaryImage=True)
+    if m["m00"] <= 0:
+        return None
+    return m["m10"] / m["m00"], m["m01"] / m["m00"], m["m00"]
+
+
+def track(cap, first) -> Track:
+    """Decodes the whole clip once and returns the ball's track (see the module's docstring)."""
+    cv2 = cv2_module()
+    h, w = first.shape[:2]
+    ref = first.copy()
+    blobs, crops, k, small_threshold = collect(cap, first)
+    n = len(blobs)
+    result = Track(
+        n_frames=n,
+        width=w,
+        height=h,
+        x=np.full(n, np.nan),
+        y=np.full(n, np.nan),
+        area=np.full(n, np.nan),
+        partial=np.zeros(n, bool),
+        first_frame=first,
+    )
+    ghost, ghost_frames = _ghost(blobs, k)
+    full_threshold = max(24.0, 0.6 * (small_threshold or 18.0))
+    scene = ref.copy()
+    if ghost is not None:
+        # the scene behind the resting ball: the ghost's crop from late frames where nothing else is near
+        late = [i for i in ghost_frames[len(ghost_frames) // 2 :] if len(blobs[i]) >= 1]
+        patches = []
+        for i in late:
+            for crop in crops[i]:
+                x0, y0, x1, y1 = crop.box
+                if x0 <= ghost[0] <= x1 and y0 <= ghost[1] <= y1:
+                    others = [c for c, _ in blobs[i] if np.linalg.norm(c - ghost) > 1.5 * k]
+                    far = all(
+                        not (x0 - 4 * k <= c[0] <= x1 + 4 * k and y0 - 4 * k <= c[1] <= y1 + 4 * k) for c in others
+                    )
+                    if far:
+                        patches.append(crop)
+        if patches:
+            box = max((p.box for p in patches), key=lambda b: (b[2] - b[0]) * (b[3] - b[1]))
+            same = [p for p in patches if p.box == box][-9:]
+            x0, y0, x1, y1 = box
+            stack = np.stack([p.pixels.astype(np.float32) / p.gain for p in same])
+            scene[y0:y1, x0:x1] = np.clip(np.median(stack, axis=0), 0, 255).astype(np.uint8)
+            rest_mask = _silhouette(cv2, ref[y0:y1, x0:x1], scene[y0:y1, x0:x1], 1.0, full_threshold, 3)
+            if rest_mask is not None:
+                cx, cy, area = _centroid(cv2, rest_mask)
+                result.rest_px = (x0 + cx, y0 + cy)
+                result.rest_radius_px = float(np.sqrt(area / np.pi))
+    result.scene = scene
+    close_px = 3 if result.rest_radius_px is None else max(3, int(result.rest_radius_px / 3))
+    # the moving ball: per frame, the blob that is not the ghost and continues the track
+    last = None
+    for i in range(n):
+        candidates = []
+        for crop in crops[i]:
+            x0, y0, x1, y1 = crop.box
+            mask = _silhouette(cv2, crop.pixels, scene[y0:y1, x0:x1], crop.gain, full_threshold, close_px)
+            if mask is None:
+                continue
+            c = _centroid(cv2, mask)
+            if c is None or c[2] < 6:
+                continue
+            centre = np.array([x0 + c[0], y0 + c[1]])
+            touches = (x0 == 0 and mask[:, 0].any()) or (y0 == 0 and mask[0].any())
+            touches |= (x1 == w and mask[:, -1].any()) or (y1 == h and mask[-1].any())
+            candidates.append((centre, c[2], touches, crop, mask))
+        if result.rest_radius_px:  # a ball-sized region, not a speck of noise or compression
+            ball_area = np.pi * result.rest_radius_px**2
+            candidates = [c for c in candidates if 0.3 * ball_area < c[1] < 4.0 * ball_area or c[2]]
+        if not candidates:
+            continue
+        if last is not None:
+            candidates.sort(key=lambda c: np.linalg.norm(c[0] - last))
+        else:
+            candidates.sort(key=lambda c: -c[1])
+        centre, area, touches, crop, mask = candidates[0]
+        last = centre
+        result.x[i], result.y[i], result.area[i] = centre[0], centre[1], area
+        result.partial[i] = touches
+        result.crops[i] = (crop, mask)
+    _keep_continuous(result)
+    seen = np.flatnonzero(np.isfinite(result.x))
+    if len(seen):
+        result.launch_frame = int(seen[0])
+    return result
+
+
+def _keep_continuous(result, least=4):
+    """Forgets detections that are not part of a run of `least` frames moving smoothly (noise, flicker)."""
+    seen = np.isfinite(result.x)
+    step = np.hypot(np.diff(result.x), np.diff(result.y))
+    radius = result.rest_radius_px or np.sqrt(np.nanmedian(result.area) / np.pi)
+    linked = seen[:-1] & seen[1:] & (step < 4.0 * radius)
+    run_id = np.zeros(result.n_frames, int)
+    current = 0
+    for i in range(result.n_frames):
+        if not seen[i]:
+            continue
+        if i == 0 or not linked[i - 1]:
+            current += 1
+        run_id[i] = current
+    for r in range(1, current + 1):
+        members = run_id == r
+        if members.sum() < least:
+            result.x[members] = result.y[members] = result.area[members] = np.nan
+            result.partial[members] = False
+            for i in np.flatnonzero(members):
+                result.crops.pop(int(i), None)

@@ -467,6 +467,7 @@ def measure():
     Examples:
       rig measure spin --frames 24                      240 fps, one turn in 24 frames: 10.00 Hz
       rig measure distance --pixels 1490 --ruler-pixels 45
+      rig measure video shot.mp4 --ruler 200,1010,1510,1010 --ruler-m 3   all of it from the video
     """
 
 
@@ -544,6 +545,15 @@ def measure_distance(options, pixels, ruler_pixels, ruler_m):
         emit_json({"distance_m": metres, "pixels": pixels, "ruler_pixels": ruler_pixels, "ruler_m": ruler_m})
     else:
         click.echo(f"{metres:.3f} m  ({pixels:g} px against {ruler_pixels:g} px = {ruler_m:g} m)")
+
+
+def _add_video_command():
+    from spinrig.host.cli.video import measure_video
+
+    measure.add_command(measure_video)
+
+
+_add_video_command()
 
 
 # ------------------------------------------------------------------------------ report, calibrate

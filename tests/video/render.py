@@ -34,8 +34,7 @@ from spinrig.sim import params as sim_params
 from spinrig.sim.aero import coefficients, drag_constant
 from spinrig.sim.bounce import LAWS
 from spinrig.sim.flight import fly
-
-CONTACT_TIME_S = 0.004
+from spinrig.sim.profiles import load_profile
 
 
 @dataclass
@@ -46,8 +45,9 @@ class Shot:
     model: str = "slide"
     speed: float = 5.0
     angle_deg: float = 0.0
-    mu: float = 0.654
-    e_y: float = 0.604
+    profile: str = "rig"  # the sim's parameter profile (rig: fitted to the essay's measurements)
+    mu: float | None = None  # None: the profile's
+    e_y: float | None = None
     width: int = 1920
     height: int = 1080
     fps: float = 240.0
@@ -74,14 +74,16 @@ class Shot:
 
 def _flights(shot: Shot):
     """[(t0, nodes, r_omega)] for the launch, after bounce 1 and after bounce 2, plus the bounces' truth."""
-    p = dict(sim_params.resolve({}, {}))
+    overrides = {k: v for k, v in (("mu", shot.mu), ("e_y", shot.e_y), ("speed", shot.speed)) if v is not None}
+    p = sim_params.resolve(load_profile(shot.profile).params, {**overrides, "angle_deg": shot.angle_deg})
     radius, g = p["radius"], p["g"]
     c = drag_constant(p["rho"], radius, p["mass"])
     co = coefficients("stepanek")
     law = LAWS[shot.model]
     r_omega = radius * 2 * math.pi * shot.spin_hz
-    a = math.radians(shot.angle_deg)
-    x, y, vx, vy = 0.0, p["height"], shot.speed * math.cos(a), shot.speed * math.sin(a)
+    a = math.radians(p["angle_deg"])
+    vy0 = p["speed"] * math.sin(a) - (p["launch_vy_per_hz"] + p["launch_vy_per_hz2"] * abs(shot.spin_hz)) * shot.spin_hz
+    x, y, vx, vy = 0.0, p["height"], p["speed"] * math.cos(a), vy0
     t0 = shot.rest_s
     flights, bounces = [], []
     for _ in range(3):
@@ -89,7 +91,7 @@ def _flights(shot: Shot):
         x_end, vx_in, vy_in, dt = fly(x, y, vx, vy, r_omega, c, g, co, radius, nodes=nodes)
         flights.append((t0, nodes, r_omega))
         vx_out, vy_out, r_omega_out = law(
-            vx_in, vy_in, r_omega, mu=shot.mu, e_y=shot.e_y, k=p["k"], g=g, contact_time=CONTACT_TIME_S
+            vx_in, vy_in, r_omega, mu=p["mu"], e_y=p["e_y"], k=p["k"], g=g, contact_time=p["contact_time"], e_x=p["e_x"]
         )
         bounces.append(
             dict(
@@ -336,15 +338,15 @@ def render(shot: Shot, path) -> dict:
         ruler_m=3.0,
         launch_t_s=shot.rest_s,
         launch_frame=int(math.floor(shot.rest_s * shot.fps)) + 1,
-        launch_speed_mps=shot.speed,
-        launch_angle_deg=shot.angle_deg,
+        launch_speed_mps=math.hypot(flights[0][1][0][3], flights[0][1][0][4]),
+        launch_angle_deg=math.degrees(math.atan2(flights[0][1][0][4], flights[0][1][0][3])),
         spin_hz=shot.spin_hz,
         spin_after_hz=bounces[0]["spin_out_hz"],
         first_bounce_m=bounces[0]["x_m"],
         second_bounce_m=bounces[1]["x_m"],
         bounces=bounces[:2],
-        mu=shot.mu,
-        e_y=shot.e_y,
+        mu=p["mu"],
+        e_y=p["e_y"],
     )
 
 

@@ -7,6 +7,7 @@ import time
 from dataclasses import asdict, dataclass, field
 
 import numpy as np
+from scipy.optimize import minimize_scalar
 
 from spinrig.host.base.errors import BadInput, NotMeasured
 from spinrig.host.experiment.video import bounces as bounce_fit
@@ -78,11 +79,7 @@ def _fps(info, fps, warnings):
 
 
 def _calibration(ruler, ruler_m, scale, radius_px, warnings):
-    if ruler is not None and scale is not None:
-        raise BadInput("give either --ruler (with --ruler-m) or --scale, not both")
     if ruler is not None:
-        if ruler_m is None:
-            raise BadInput("--ruler needs --ruler-m: the distance in metres between the two points")
         return calibration.from_ruler(ruler, ruler_m)
     if scale is not None:
         return calibration.from_scale(scale)
@@ -94,17 +91,30 @@ def _calibration(ruler, ruler_m, scale, radius_px, warnings):
     return cal
 
 
-def _launch(t, u, v, t_first, t_end):
-    """(time, (u', v') px/s) where the first flight leaves the origin: a cubic through the whole flight."""
+def _launch(t, u, v, t_first, t_end, period):
+    """(t0, (u', v') px/s at t0, (u poly, v poly in t - t0, t0, last time)): the release.
+
+    Cubics in time through the whole first flight (drag and lift bend it slowly) that both pass
+    through the origin at the same release time, the time that fits best.
+    """
     pick = (t > t_first) & (t < t_end)
     if pick.sum() < 8:
         return None
-    cu = np.polyfit(t[pick], u[pick], 3)
-    cv = np.polyfit(t[pick], v[pick], 3)
-    roots = [r.real for r in np.roots(cu) if abs(r.imag) < 1e-9] if abs(cu[0]) > 0 else []
-    near = [r for r in roots if t_first - 0.05 <= r <= t[pick][0] + 1e-9]
-    t0 = max(near) if near else t[pick][0]
-    return t0, (np.polyval(np.polyder(cu), t0), np.polyval(np.polyder(cv), t0))
+    ts, us, vs = t[pick], u[pick], v[pick]
+
+    def solve(t0):
+        tau = ts - t0
+        x = np.stack([tau, tau**2, tau**3], axis=1)
+        cu, *_ = np.linalg.lstsq(x, us, rcond=None)
+        cv, *_ = np.linalg.lstsq(x, vs, rcond=None)
+        return cu, cv, float(((x @ cu - us) ** 2).sum() + ((x @ cv - vs) ** 2).sum())
+
+    best = minimize_scalar(lambda t0: solve(t0)[2], bounds=(t_first - 1.5 * period, ts[0]), method="bounded")
+    t0 = float(best.x)
+    cu, cv, _ = solve(t0)
+    # as polynomials in (t - t0), highest power first, for drawing
+    pu, pv = np.r_[cu[::-1], 0.0], np.r_[cv[::-1], 0.0]
+    return t0, (cu[0], cv[0]), (pu, pv, t0, ts[-1])
 
 
 def _spin(tr, frames_idx, t, radius_px, forward_sign):
@@ -139,8 +149,12 @@ def analyse(path, *, fps=None, ruler=None, ruler_m=None, scale=None, origin=None
     warnings = []
     if ruler is not None and scale is not None:
         raise BadInput("give either --ruler (with --ruler-m) or --scale, not both")
-    if ruler is not None:
-        calibration.from_ruler(ruler, ruler_m if ruler_m is not None else 1.0)  # refuse a bad ruler before decoding
+    if ruler is not None:  # refuse a bad calibration before decoding anything
+        if ruler_m is None:
+            raise BadInput("--ruler needs --ruler-m: the distance in metres between the two points")
+        calibration.from_ruler(ruler, ruler_m)
+    if scale is not None:
+        calibration.from_scale(scale)
     cap, info, first = open_video(path)
     try:
         rate, fps_source = _fps(info, fps, warnings)
@@ -197,7 +211,7 @@ def analyse(path, *, fps=None, ruler=None, ruler_m=None, scale=None, origin=None
             warnings.append(f"{why}: widen the view or move the camera back")
             break
 
-    launch = _launch(t, u, v, t_first, fits[0].t_s - period if fits[0] else math.inf)
+    launch = _launch(t, u, v, t_first, fits[0].t_s - period if fits[0] else math.inf, period)
     speed = angle = None
     if launch is not None:
         speed = math.hypot(*launch[1]) / cal.px_per_m

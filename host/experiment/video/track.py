@@ -21,6 +21,7 @@ from spinrig.host.experiment.video.decode import cv2_module, frames
 
 WORK_HEIGHT = 180  # rows (about) of the reduced copy blobs are found on: every k-th pixel
 MAX_BLOBS = 4  # per frame: the ball, the ghost, and a little room for noise
+EDGE_NOISE = 0.5  # times the scene's gradient: what compression's shimmer at an edge may add
 EDGE_LEVEL = 0.5  # of the ball's contrast with the scene: where its outline is drawn
 
 
@@ -61,10 +62,21 @@ def _difference(cv2, image, ref, gain):
     return cv2.transform(d, np.ones((1, 3), np.float32))
 
 
-def _blobs(cv2, diff, threshold, min_area):
-    """The largest regions of diff above threshold: [(stats row, centroid)] in diff's pixels."""
-    _, mask = cv2.threshold(diff, threshold, 255, cv2.THRESH_BINARY)
-    mask = mask.astype(np.uint8, copy=False)
+def edge_allowance(cv2, image):
+    """Per-pixel extra threshold: EDGE_NOISE times the scene's colour gradient (float32).
+
+    A compressed video's sharp edges (a ruler, court lines) shimmer from frame to frame by a
+    fraction of a pixel; that reads as a difference proportional to the edge's steepness.
+    """
+    total = cv2.transform(image.astype(np.float32), np.ones((1, 3), np.float32))
+    gx = cv2.Sobel(total, cv2.CV_32F, 1, 0, ksize=3)
+    gy = cv2.Sobel(total, cv2.CV_32F, 0, 1, ksize=3)
+    return EDGE_NOISE * cv2.magnitude(gx, gy) / 8.0
+
+
+def _blobs(cv2, diff, threshold_map, min_area):
+    """The largest regions of diff above threshold_map: [(stats row, centroid)] in diff's pixels."""
+    mask = cv2.compare(diff, threshold_map, cv2.CMP_GT)
     if not cv2.countNonZero(mask):
         return []
     bx, by, bw, bh = cv2.boundingRect(mask)  # label only where something differs: most frames hold one ball
@@ -80,9 +92,10 @@ def _blobs(cv2, diff, threshold, min_area):
     return found[:MAX_BLOBS]
 
 
-def _noise_threshold(diff):
+def _noise_threshold(diff, allowance):
     """A colour-distance threshold well above the sensor noise and compression of this video."""
-    return float(max(18.0, 3.0 * np.percentile(diff, 99.5)))
+    flat = diff[allowance < 4.0]
+    return float(max(18.0, 3.0 * np.percentile(flat if flat.size > 100 else diff, 99.5)))
 
 
 def collect(cap, first):
@@ -95,6 +108,8 @@ def collect(cap, first):
     k = max(1, round(h / WORK_HEIGHT))
     ref_small = np.ascontiguousarray(first[::k, ::k])
     ref_mean = float(sum(cv2.mean(ref_small)[:3]))
+    allowance = edge_allowance(cv2, ref_small)
+    threshold_map = None
     margin = 2 * k + 3
     threshold = None
     blobs, crops = [], []
@@ -103,8 +118,9 @@ def collect(cap, first):
         gain = _gain(small, ref_mean)
         diff = _difference(cv2, small, ref_small, gain)
         if threshold is None and i > 0:
-            threshold = _noise_threshold(diff)
-        found = _blobs(cv2, diff, threshold, 2) if threshold is not None else []
+            threshold = _noise_threshold(diff, allowance)
+            threshold_map = np.clip(threshold + allowance, 0, 255).astype(np.uint8)
+        found = _blobs(cv2, diff, threshold_map, 2) if threshold is not None else []
         frame_crops = []
         for stats, centroid in found:
             x0, y0, bw, bh = (int(v) for v in stats[:4])
@@ -121,27 +137,30 @@ def collect(cap, first):
 
 
 def _ghost(blobs, k):
-    """(centre, frames) of the blob that stays put across many frames: where the ball rested."""
-    points = [(i, c) for i, frame_blobs in enumerate(blobs) for c, _ in frame_blobs]
+    """(centre, frames) of the blob that stays put from some frame to the end: where the ball rested.
+
+    Of the places where blobs recur, the one present in most frames from its first appearance
+    on (a ghost never goes away, shimmer comes and goes), and the biggest of those.
+    """
+    points = [(i, c, a) for i, frame_blobs in enumerate(blobs) for c, a in frame_blobs]
     if not points:
         return None, []
-    centres = np.array([c for _, c in points])
-    best, best_count = None, 0
-    for c in centres[:: max(1, len(centres) // 200)]:
+    centres = np.array([c for _, c, _ in points])
+    best, best_key, best_frames = None, None, []
+    for c in centres[:: max(1, len(centres) // 300)]:
         near = np.linalg.norm(centres - c, axis=1) < 1.5 * k
-        count = int(near.sum())
-        if count > best_count:
-            best, best_count = centres[near].mean(axis=0), count
-    frames_with = sorted({i for i, c in points if np.linalg.norm(c - best) < 1.5 * k})
-    # a real ghost persists from some frame to the end of the clip, far longer than the ball stays anywhere
-    if len(frames_with) < max(12, len(blobs) // 4):
-        return None, []
-    return best, frames_with
+        frames_with = sorted({points[j][0] for j in np.flatnonzero(near)})
+        span = len(blobs) - frames_with[0]
+        if len(frames_with) < max(12, len(blobs) // 4) or len(frames_with) < 0.8 * span:
+            continue
+        key = np.mean([points[j][2] for j in np.flatnonzero(near)])
+        if best_key is None or key > best_key:
+            best, best_key, best_frames = centres[near].mean(axis=0), key, frames_with
+    return best, best_frames
 
 
 def _largest_filled(cv2, diff, threshold, close_px):
-    _, mask = cv2.threshold(diff, threshold, 1, cv2.THRESH_BINARY)
-    mask = mask.astype(np.uint8)
+    mask = (diff > threshold).astype(np.uint8)
     if close_px >= 2:
         kernel = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (close_px | 1, close_px | 1))
         mask = cv2.morphologyEx(mask, cv2.MORPH_CLOSE, kernel)
@@ -162,15 +181,38 @@ def _silhouette(cv2, pixels, ref, gain, threshold, close_px):
     """
     d = cv2.absdiff(pixels, cv2.convertScaleAbs(ref, alpha=gain)).astype(np.float32)
     diff = cv2.transform(d, np.ones((1, 3), np.float32))
+    threshold = threshold + edge_allowance(cv2, ref)
     mask = _largest_filled(cv2, diff, threshold, close_px)
     if mask is None:
         return None
     inner = cv2.erode(mask, cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (close_px | 1, close_px | 1)))
     if inner.any():
         contrast = float(np.percentile(diff[inner > 0], 5))  # the ball's darkest side against the scene
-        if EDGE_LEVEL * contrast > threshold:
-            mask = _largest_filled(cv2, diff, EDGE_LEVEL * contrast, close_px)
+        mask = _largest_filled(cv2, diff, np.maximum(threshold, EDGE_LEVEL * contrast), close_px)
     return mask
+
+
+def _edge_radius(cv2, pixels, ref, centre, rough):
+    """The resting ball's radius: along each ray, where the difference falls to half its value inside.
+
+    Half of the ray's own inner contrast, so the shaded side counts as much as the lit one.
+    """
+    d = cv2.absdiff(pixels, ref).astype(np.float32)
+    diff = cv2.transform(d, np.ones((1, 3), np.float32))
+    reach = 1.6 * rough
+    rows, cols = 180, max(16, int(reach * 4))
+    polar = cv2.warpPolar(diff, (cols, rows), centre, reach, cv2.WARP_POLAR_LINEAR + cv2.INTER_LINEAR)
+    r = np.arange(cols) * reach / cols
+    inner = polar[:, (r > 0.55 * rough) & (r < 0.8 * rough)]
+    edges = []
+    for row, level in zip(polar, 0.5 * np.median(inner, axis=1)):
+        outside = np.flatnonzero((row < level) & (r > 0.8 * rough))
+        if level <= 0 or not len(outside) or outside[0] == 0:
+            continue
+        k = outside[0]
+        a, b = row[k - 1], row[k]
+        edges.append(r[k - 1] + (a - level) / (a - b) * (r[k] - r[k - 1]) if a != b else r[k])
+    return float(np.median(edges)) if len(edges) > rows // 3 else rough
 
 
 def _centroid(cv2, mask):
@@ -224,7 +266,8 @@ def track(cap, first) -> Track:
             if rest_mask is not None:
                 cx, cy, area = _centroid(cv2, rest_mask)
                 result.rest_px = (x0 + cx, y0 + cy)
-                result.rest_radius_px = float(np.sqrt(area / np.pi))
+                rough = float(np.sqrt(area / np.pi))
+                result.rest_radius_px = _edge_radius(cv2, ref[y0:y1, x0:x1], scene[y0:y1, x0:x1], (cx, cy), rough)
     result.scene = scene
     close_px = 3 if result.rest_radius_px is None else max(3, int(result.rest_radius_px / 3))
     # the moving ball: per frame, the blob that is not the ghost and continues the track
@@ -240,8 +283,13 @@ def track(cap, first) -> Track:
             if c is None or c[2] < 6:
                 continue
             centre = np.array([x0 + c[0], y0 + c[1]])
-            touches = (x0 == 0 and mask[:, 0].any()) or (y0 == 0 and mask[0].any())
-            touches |= (x1 == w and mask[:, -1].any()) or (y1 == h and mask[-1].any())
+            if result.rest_px is not None and np.hypot(*(centre - result.rest_px)) < 1.0:
+                continue  # the ball still at rest (against the scene behind it), not a moving ball
+            edges = (mask[:, 0].any(), mask[0].any(), mask[:, -1].any(), mask[-1].any())
+            at_frame = (x0 == 0, y0 == 0, x1 == w, y1 == h)
+            if any(e and not f for e, f in zip(edges, at_frame)):
+                continue  # cut by its crop: another crop holds this ball whole
+            touches = any(e and f for e, f in zip(edges, at_frame))
             candidates.append((centre, c[2], touches, crop, mask))
         if result.rest_radius_px:  # a ball-sized region, not a speck of noise or compression
             ball_area = np.pi * result.rest_radius_px**2

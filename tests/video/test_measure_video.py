@@ -1,0 +1,190 @@
+"""`rig measure video` on rendered shots: what it measures, what it writes, and every bad input."""
+
+import csv
+import json
+import os
+import subprocess
+import sys
+
+import pytest
+from conftest import ruler_args
+
+sys.path.insert(0, os.path.join(os.path.dirname(__file__), "..", "experiment"))
+from experiment_support import one_line_error, rig  # noqa: E402
+
+pytestmark = pytest.mark.slow
+
+# 540p with the flight filling the frame: 1 px is about 6 mm, so this is a pixel
+DISTANCE_MM = 6.0
+E_Y = 0.06  # velocities from a 540p track are noisier than the benchmark's 1080p ones
+
+
+def measured(truth, *extra):
+    result = rig("measure", "video", truth["file"], *ruler_args(truth), "--json", *extra)
+    assert result.exit_code == 0, result.output + result.stderr
+    return json.loads(result.stdout)
+
+
+def test_backspin_shot_gives_both_bounces_spin_and_launch(clip):
+    truth = clip("backspin", spin_hz=-9.0)
+    doc = measured(truth)
+    assert abs(doc["second_bounce_m"] - truth["second_bounce_m"]) * 1000 < DISTANCE_MM
+    assert abs(doc["first_bounce_m"] - truth["first_bounce_m"]) * 1000 < DISTANCE_MM
+    assert abs(doc["spin_hz"] - truth["spin_hz"]) < 0.01 * abs(truth["spin_hz"])
+    assert abs(doc["spin_after_hz"] - truth["spin_after_hz"]) < 0.02 * abs(truth["spin_after_hz"])
+    assert abs(doc["launch_speed_mps"] / truth["launch_speed_mps"] - 1) < 0.01
+    assert doc["launch_frame"] == truth["launch_frame"]
+    for got, want in zip(doc["bounces"], truth["bounces"]):
+        assert abs(got["e_y"] - truth["e_y"]) < E_Y
+        assert abs(got["vx_in"] - want["vx_in"]) < 0.15
+    assert not [w for w in doc["warnings"] if "fps" in w or "left the frame" in w]
+
+
+def test_json_has_every_documented_field(clip):
+    doc = measured(clip("backspin", spin_hz=-9.0))
+    for name in (
+        "fps frames scale_px_per_m ball_radius_px launch_frame launch_speed_mps launch_angle_deg spin_hz "
+        "spin_unc_hz first_bounce_m second_bounce_m second_bounce_unc_m bounces warnings"
+    ).split():
+        assert name in doc, name
+    assert set("t_s x_m vx_in vy_in vx_out vy_out e_y mu".split()) <= set(doc["bounces"][0])
+
+
+def test_topspin_sign_is_positive_and_uncertainty_covers_the_error(clip):
+    truth = clip("topspin", spin_hz=12.0, seed=5)
+    doc = measured(truth)
+    assert doc["spin_hz"] > 0
+    assert abs(doc["spin_hz"] - truth["spin_hz"]) <= max(doc["spin_unc_hz"], 0.005 * 12)
+
+
+def test_leftward_flight_keeps_spin_sign_and_distance(clip):
+    truth = clip("leftwards", spin_hz=-6.0, leftwards=True, seed=3)
+    doc = measured(truth)
+    assert doc["spin_hz"] < 0
+    assert abs(doc["second_bounce_m"] - truth["second_bounce_m"]) * 1000 < DISTANCE_MM
+
+
+def test_rolled_camera_is_levelled_by_the_ruler(clip):
+    truth = clip("rolled", spin_hz=-4.0, roll_deg=2.0, seed=4)
+    doc = measured(truth)
+    assert abs(doc["second_bounce_m"] - truth["second_bounce_m"]) * 1000 < DISTANCE_MM
+    # the same clip taken as level (--scale) reads the rolled ground's slope into the distance
+    level = rig("measure", "video", truth["file"], "--scale", str(truth["px_per_m"]), "--json")
+    assert level.exit_code == 0, level.stderr
+    assert abs(json.loads(level.stdout)["second_bounce_m"] - truth["second_bounce_m"]) * 1000 > DISTANCE_MM
+
+
+def test_without_calibration_the_ball_gives_the_scale_with_a_wide_uncertainty(clip):
+    truth = clip("backspin", spin_hz=-9.0)
+    result = rig("measure", "video", truth["file"], "--json")
+    doc = json.loads(result.stdout)
+    assert abs(doc["scale_px_per_m"] / truth["px_per_m"] - 1) < 0.1
+    assert doc["second_bounce_unc_m"] > 0.02
+    assert any("diameter" in w for w in doc["warnings"])
+
+
+def test_ball_leaving_the_frame_leaves_the_second_bounce_null_with_the_reason(clip):
+    truth = clip("leaves", spin_hz=-14.0, fit_until_m=2.9, seed=6)
+    assert truth["second_bounce_m"] * truth["px_per_m"] + 200 > 960  # the 2nd bounce is out of view
+    doc = measured(truth)
+    assert doc["second_bounce_m"] is None and doc["second_bounce_unc_m"] is None
+    assert abs(doc["first_bounce_m"] - truth["first_bounce_m"]) * 1000 < DISTANCE_MM
+    assert any("left the frame" in w for w in doc["warnings"])
+
+
+def test_phone_file_saying_30_fps_warns_and_fps_option_fixes_it(clip):
+    truth = clip("phone", spin_hz=-9.0, container_fps=30.0)
+    wrong = measured(truth)
+    assert wrong["fps"] == 30 and any("--fps" in w for w in wrong["warnings"])
+    right = measured(truth, "--fps", "240")
+    assert right["fps"] == 240 and not [w for w in right["warnings"] if "fps" in w]
+    assert abs(right["spin_hz"] - truth["spin_hz"]) < 0.01 * abs(truth["spin_hz"])
+    assert abs(right["launch_speed_mps"] / truth["launch_speed_mps"] - 1) < 0.01
+
+
+def test_mjpeg_video_is_measured_too(clip):
+    truth = clip("mjpeg", spin_hz=8.0, codec="mjpeg", seed=7)
+    doc = measured(truth)
+    assert abs(doc["second_bounce_m"] - truth["second_bounce_m"]) * 1000 < DISTANCE_MM
+    assert abs(doc["spin_hz"] - truth["spin_hz"]) < 0.01 * abs(truth["spin_hz"])
+
+
+def test_human_output_is_one_short_block_and_plot_and_track_are_written(clip, tmp_path):
+    truth = clip("backspin", spin_hz=-9.0)
+    png, track = tmp_path / "shot.png", tmp_path / "shot.csv"
+    result = rig("measure", "video", truth["file"], *ruler_args(truth), "--plot", png, "--track", track)
+    assert result.exit_code == 0, result.stderr
+    lines = result.stdout.splitlines()
+    assert len(lines) <= 10 and "2nd bounce" in lines[1] and "backspin" in result.stdout
+    assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    rows = list(csv.DictReader(track.open()))
+    assert len(rows) > 150 and float(rows[0]["forward_m"]) == pytest.approx(0.0, abs=0.005)
+
+
+def test_no_ball_in_any_frame_exits_3(clip, tmp_path):
+    truth = clip("empty_scene", ball=False, duration_s=0.4)
+    png = tmp_path / "never.png"
+    line = one_line_error(rig("measure", "video", truth["file"], "--plot", png), 3)
+    assert "no moving ball" in line
+    assert not png.exists()
+
+
+@pytest.mark.parametrize(
+    "content, words",
+    [
+        (b"", "empty"),
+        (b"this is a text file, not a video\n" * 50, "not a video"),
+    ],
+)
+def test_a_file_that_is_no_video_exits_2_naming_the_fix(tmp_path, content, words):
+    path = tmp_path / "shot.mp4"
+    path.write_bytes(content)
+    assert words in one_line_error(rig("measure", "video", path), 2)
+
+
+def test_a_damaged_video_exits_2(clip, tmp_path):
+    truth = clip("backspin", spin_hz=-9.0)
+    data = open(truth["file"], "rb").read()
+    damaged = tmp_path / "damaged.mp4"
+    damaged.write_bytes(data[:4096])  # the header without the frames it describes
+    line = one_line_error(rig("measure", "video", damaged), 2)
+    assert "video" in line or "decoded" in line
+
+
+@pytest.mark.parametrize(
+    "args, words",
+    [
+        (["--ruler", "100,500,100,500", "--ruler-m", "3"], "zero length"),
+        (["--ruler", "100,500,900,500"], "--ruler-m"),
+        (["--ruler-m", "3"], "--ruler"),
+        (["--ruler", "1,2,3"], "4 numbers"),
+        (["--ruler", "100,500,900,500", "--ruler-m", "3", "--scale", "300"], "not both"),
+        (["--scale", "0"], "--scale"),
+        (["--fps", "-5"], "--fps"),
+    ],
+)
+def test_bad_options_exit_2_before_anything_is_read(tmp_path, args, words):
+    video = tmp_path / "missing.mp4"  # the options are refused before the file is looked at
+    assert words in one_line_error(rig("measure", "video", video, *args), 2)
+
+
+def test_missing_file_exits_2(tmp_path):
+    assert "no such file" in one_line_error(rig("measure", "video", tmp_path / "nope.mp4"), 2)
+
+
+def test_without_opencv_it_says_how_to_install_it(tmp_path):
+    blocker = tmp_path / "block"
+    blocker.mkdir()
+    (blocker / "cv2.py").write_text("raise ImportError('No module named cv2')\n")
+    env = {**os.environ, "PYTHONPATH": f"{blocker}{os.pathsep}{os.environ.get('PYTHONPATH', '')}"}
+    video = tmp_path / "shot.mp4"
+    video.write_bytes(b"\0" * 100)
+    done = subprocess.run(
+        [sys.executable, "-m", "spinrig.host.cli", "measure", "video", str(video)],
+        capture_output=True,
+        text=True,
+        env=env,
+    )
+    assert done.returncode == 2, done.stderr
+    assert len(done.stderr.strip().splitlines()) == 1
+    assert "spinrig[video]" in done.stderr

@@ -12,6 +12,7 @@ from spinrig.host.cli.main import json_flag, pass_options
 from spinrig.host.cli.output import emit_json, plural, table, wrap
 from spinrig.host.cli.params import SESSION, Seconds, db_option
 from spinrig.host.cli.sim_options import ASSIGNMENT, PROFILE, SpinList, model_options
+from spinrig.host.cli.video import analysis_options, video_options
 from spinrig.host.experiment.shotlog import ShotLog
 from spinrig.sim.aero import AERO, DEFAULT_AERO
 from spinrig.sim.fitting import RIG_FIT
@@ -151,9 +152,25 @@ def session_new(options, name, spins, trials, order, seed, note, db):
     help="Also ask for the distance to the first bounce (Enter leaves it out).",
 )
 @click.option("--include-skipped", is_flag=True, help="Offer the slots skipped in earlier runs again.")
+@video_options
 @db_option
 @pass_options
-def session_run(options, name, sim_options, keep_spinning, timeout, fps, ruler_m, first_bounce, include_skipped, db):
+def session_run(
+    options,
+    name,
+    sim_options,
+    keep_spinning,
+    timeout,
+    fps,
+    ruler_m,
+    first_bounce,
+    include_skipped,
+    video_ruler,
+    video_ruler_m,
+    video_scale,
+    video_fps,
+    db,
+):
     """Shoot the campaign on the rig, slot by slot, logging every shot; resumes where it stopped.
 
     For each shot: the prediction, load the ball (Enter), spin up to READY, fire (confirm with y;
@@ -164,7 +181,9 @@ def session_run(options, name, sim_options, keep_spinning, timeout, fps, ruler_m
     At every prompt: s = skip this shot, r = redo (fire it again), q = quit (motors stop).
     Entries: distance 3.31 | 331cm | px:P/ruler:R   spin -9.6 | frames:24 | frames:6x4 | 240/24
     (frames per turn at --fps; 6x4 = 6 frames per quarter turn, the essay's count; Enter
-    takes the motor speeds at firing).
+    takes the motor speeds at firing). Distance video:PATH analyses the shot's video
+    (calibrated by --video-ruler/--video-scale) and, once confirmed, logs its 2nd bounce,
+    1st bounce and spin.
 
     \b
     Examples:
@@ -184,6 +203,7 @@ def session_run(options, name, sim_options, keep_spinning, timeout, fps, ruler_m
         ruler_m=ruler_m,
         ask_first_bounce=first_bounce,
         include_skipped=include_skipped,
+        video_options=analysis_options(video_ruler, video_ruler_m, video_scale, video_fps),
     )
     progress = Progress(enabled=not options.json)
     screen = Screen(progress, results_to_stdout=not options.json)
@@ -548,9 +568,10 @@ def measure_distance(options, pixels, ruler_pixels, ruler_m):
 
 
 def _add_video_command():
-    from spinrig.host.cli.video import measure_video
+    from spinrig.host.cli.video import measure_video, session_measure
 
     measure.add_command(measure_video)
+    session.add_command(session_measure)
 
 
 _add_video_command()

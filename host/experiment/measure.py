@@ -16,6 +16,7 @@ length `ruler_m` spans R pixels, the distance spans P pixels, so distance = P / 
 Entry notation at the `session run` prompts (case-insensitive, spaces ignored):
 
     distance      3.31   3,31   3.31m   331cm   3310mm   px:1490/ruler:45   (ruler length from --ruler-m)
+                  video:PATH   (`rig measure video` on the shot's video: 2nd, 1st bounce and spin)
     spin          -9.6   -9,6   -9.6hz  frames:24   frames:6x4   240/24
 
 A decimal comma is read as a decimal point in these single values (`3,31` is 3.31 m); lists
@@ -106,6 +107,20 @@ def parse_distance(text: str, *, ruler_m: float = DEFAULT_RULER_M, what: str = "
             f"type metres (3.31) or give the unit (331cm)"
         )
     return value
+
+
+VIDEO_PREFIX = "video:"
+
+
+def video_entry(text: str):
+    """The path of a `video:PATH` entry (as typed, quotes removed), or None for any other entry."""
+    entry = text.strip()
+    if not entry.lower().startswith(VIDEO_PREFIX):
+        return None
+    path = entry[len(VIDEO_PREFIX) :].strip().strip("'\"")
+    if not path:
+        raise EntryError("video: needs the path of the shot's video, e.g. video:clips/shot3.mp4")
+    return path
 
 
 _FRAMES = re.compile(r"frames:([^x]+)(?:x(.+))?")

@@ -14,13 +14,20 @@ import math
 import re
 import sys
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import spinrig.host.experiment.campaign as campaign
 from spinrig.host.base.clock import iso_utc
 from spinrig.host.base.lines import END
 from spinrig.host.device.keys import ENTER, EOF
-from spinrig.host.experiment.measure import DEFAULT_FPS, DEFAULT_RULER_M, EntryError, parse_distance, parse_spin
+from spinrig.host.experiment.measure import (
+    DEFAULT_FPS,
+    DEFAULT_RULER_M,
+    EntryError,
+    parse_distance,
+    parse_spin,
+    video_entry,
+)
 from spinrig.host.experiment.shotlog import Session, ShotLog, Slot
 from spinrig.sim.params import sense
 
@@ -111,6 +118,7 @@ class RunSettings:
     ruler_m: float = DEFAULT_RULER_M
     ask_first_bounce: bool = True
     include_skipped: bool = False
+    video_options: dict = field(default_factory=dict)  # analyse()'s calibration for video:PATH entries
 
 
 _PLAIN_NUMBER = re.compile(r"[-+]?(\d+\.?\d*|\.\d+)")
@@ -345,11 +353,18 @@ class CampaignRun:
         motors = self._motor_spin(shot)
         self.operator.flush()  # keys pressed while firing are not results
         try:
-            distance, entry = self._ask(
-                "distance to the 2nd bounce [3.31 | 331cm | px:P/ruler:R]",
-                lambda t: parse_distance(t, ruler_m=self.settings.ruler_m),
-                echo="{:.3f} m",
-            )
+            video = None
+            while video is None:
+                distance, entry = self._ask(
+                    "distance to the 2nd bounce [3.31 | 331cm | px:P/ruler:R | video:PATH]",
+                    self._distance_or_video,
+                    echo=lambda v: f"{v:.3f} m" if isinstance(v, float) else f"the analysis of {v.path.name}",
+                )
+                if not hasattr(distance, "result"):
+                    break
+                video = distance if self._confirm_video(distance) else None
+            if video is not None:
+                return self._commit(slot, shot, video.measured(), entry, video)
             first = None
             if self.settings.ask_first_bounce:
                 first, first_entry = self._ask(
@@ -383,13 +398,58 @@ class CampaignRun:
             spin, source = motors, "motors"
         else:
             spin, source = slot.setting_hz, "setting"
+        self._commit(
+            slot, shot, {"distance_m": distance, "first_bounce_m": first, "spin_hz": spin}, entry, source=source
+        )
+
+    def _commit(self, slot: Slot, shot, measured, entry, video=None, source="video"):
+        if video is not None and measured["spin_hz"] is None:
+            motors = self._motor_spin(shot)
+            measured["spin_hz"], source = (motors, "motors") if motors is not None else (slot.setting_hz, "setting")
+        distance, spin = measured["distance_m"], measured["spin_hz"]
         self.log.record_measurement(
-            shot_id, distance_m=distance, spin_hz=spin, spin_source=source, first_bounce_m=first, entry=entry
+            shot.id,
+            distance_m=distance,
+            spin_hz=spin,
+            spin_source=source,
+            first_bounce_m=measured["first_bounce_m"],
+            entry=entry,
+            video_path=str(video.path) if video else None,
+            video_json=video.json if video else None,
         )
         self.counts["measured"] += 1
         predicted = shot.predicted_m
         versus = f", model {predicted:.3f} m, residual {distance - predicted:+.3f} m" if predicted else ""
         self.screen.say(f"logged {self._slot_name(slot)}: {distance:.3f} m at {spin:+.2f} Hz ({source}){versus}")
+
+    def _distance_or_video(self, text):
+        """A typed distance in m, or for `video:PATH` the analysed video (a VideoShot)."""
+        path = video_entry(text)
+        if path is None:
+            return parse_distance(text, ruler_m=self.settings.ruler_m)
+        from spinrig.host.base.errors import RigError
+        from spinrig.host.experiment.video.shots import analyse_shot
+
+        self.screen.say(f"  analysing {path} ...")
+        try:
+            return analyse_shot(path, self.settings.video_options)
+        except RigError as exc:
+            raise EntryError(f"{exc}; type the distance instead") from None
+
+    def _confirm_video(self, video) -> bool:
+        """Shows the video's result and plot; Enter/y takes its numbers, n goes back to typing."""
+        from spinrig.host.experiment.video.export import summary
+
+        for line in summary(video.result).splitlines():
+            self.screen.say(line)
+        if video.plot_path:
+            self.screen.say(f"  picture     {video.plot_path}")
+        while True:
+            answer = self.operator.entry("use the video's 2nd bounce, 1st bounce and spin? [Enter/y = yes, n = no]: ")
+            if answer.strip().lower() in ("", "y", "yes"):
+                return True
+            if answer.strip().lower() in ("n", "no"):
+                return False
 
     @staticmethod
     def _motor_spin(shot):
@@ -419,5 +479,5 @@ class CampaignRun:
                 self.screen.ask(f"  refused: {exc}; type it again")
                 continue
             if not _PLAIN_NUMBER.fullmatch(text.strip()):
-                self.screen.ask(f"  = {echo.format(value)}")
+                self.screen.ask(f"  = {echo(value) if callable(echo) else echo.format(value)}")
             return value, text.strip()

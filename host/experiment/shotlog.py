@@ -153,7 +153,18 @@ def _v1_to_v2(db: sqlite3.Connection) -> None:
         raise ShotLogError(f"cannot migrate: {orphans} v1 shot(s) match no planned setting/trial")
 
 
-MIGRATIONS = (_create_v1, _v1_to_v2)
+def _v2_to_v3(db: sqlite3.Connection) -> None:
+    """v3: a shot may carry the video it was measured from and that analysis (JSON)."""
+    _run_script(
+        db,
+        """
+        ALTER TABLE shots ADD COLUMN video_path TEXT;
+        ALTER TABLE shots ADD COLUMN video_json TEXT;
+    """,
+    )
+
+
+MIGRATIONS = (_create_v1, _v1_to_v2, _v2_to_v3)
 SCHEMA_VERSION = len(MIGRATIONS)
 
 
@@ -206,9 +217,15 @@ class ShotRecord:
     entered_at: str | None = None
     entry: str = ""
     note: str = ""
+    video_path: str | None = None  # the video `rig measure video` analysed for this shot
+    video_json: str | None = None  # that analysis, as `rig measure video --json` prints it
 
     def as_dict(self) -> dict:
         return asdict(self)
+
+    def video(self) -> dict | None:
+        """The stored video analysis as a dict (None without one)."""
+        return json.loads(self.video_json) if self.video_json else None
 
 
 SHOT_COLUMNS = tuple(f.name for f in fields(ShotRecord))
@@ -448,17 +465,53 @@ class ShotLog:
         first_bounce_m: float | None = None,
         entry: str = "",
         note: str = "",
+        video_path: str | None = None,
+        video_json: str | None = None,
     ) -> None:
         if spin_source not in SPIN_SOURCES:
             raise ValueError(f"spin_source must be one of {SPIN_SOURCES}")
         with self.transaction():
             changed = self.db.execute(
-                "UPDATE shots SET status = 'ok', distance_m = ?, spin_hz = ?, spin_source = ?,"
-                " first_bounce_m = ?, entry = ?, note = ?, entered_at = ? WHERE id = ? AND status = 'pending'",
-                (distance_m, spin_hz, spin_source, first_bounce_m, entry, note, iso_utc(), shot_id),
+                "UPDATE shots SET status = 'ok', distance_m = ?, spin_hz = ?, spin_source = ?, first_bounce_m = ?,"
+                " entry = ?, note = ?, entered_at = ?, video_path = COALESCE(?, video_path),"
+                " video_json = COALESCE(?, video_json) WHERE id = ? AND status = 'pending'",
+                (
+                    distance_m,
+                    spin_hz,
+                    spin_source,
+                    first_bounce_m,
+                    entry,
+                    note,
+                    iso_utc(),
+                    video_path,
+                    video_json,
+                    shot_id,
+                ),
             ).rowcount
         if changed != 1:
             raise ShotLogError(f"shot {shot_id} is not waiting for a measurement")
+
+    def attach_video(self, shot_id: int, video_path: str, video_json: str, measured: dict | None = None) -> None:
+        """Store a measured shot's video and its analysis; `measured` (distance_m, first_bounce_m,
+        spin_hz) also replaces the shot's numbers with the video's, spin_source becoming 'video'."""
+        with self.transaction():
+            self.db.execute(
+                "UPDATE shots SET video_path = ?, video_json = ? WHERE id = ? AND status = 'ok'",
+                (video_path, video_json, shot_id),
+            )
+            if measured:
+                self.db.execute(
+                    "UPDATE shots SET distance_m = ?, first_bounce_m = COALESCE(?, first_bounce_m),"
+                    " spin_hz = COALESCE(?, spin_hz), spin_source = CASE WHEN ? IS NULL THEN spin_source"
+                    " ELSE 'video' END WHERE id = ? AND status = 'ok'",
+                    (
+                        measured["distance_m"],
+                        measured.get("first_bounce_m"),
+                        measured.get("spin_hz"),
+                        measured.get("spin_hz"),
+                        shot_id,
+                    ),
+                )
 
     def close_firing(self, shot_id: int, status: str, note: str = "") -> None:
         """End a pending firing without a measurement, kept for the record: 'redone' reopens

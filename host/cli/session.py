@@ -778,12 +778,19 @@ def _bundle(folder, s, rows, sim_options, draw, export, db):
     metavar="NAME=VALUE",
     help="Hold a parameter at this value (repeatable).",
 )
+@click.option(
+    "--video-bounce",
+    is_flag=True,
+    help="Hold e_y and mu at the values the session's videos measured (rig session measure).",
+)
 @click.option("--save-profile", metavar="PROFILE", help="Save the fit as a user profile for --profile PROFILE.")
 @click.option("--description", help="Description stored in the saved profile.")
 @json_option
 @db_option
 @pass_options
-def calibrate(options, name, fit_names, model, aero, base_profile, assignments, save_profile, description, db):
+def calibrate(
+    options, name, fit_names, model, aero, base_profile, assignments, video_bounce, save_profile, description, db
+):
     """Least-squares fit of simulation parameters to a session's shots, each at its measured spin.
 
     Reports values with standard errors, their correlations, the RMS and the leave-one-setting-out
@@ -797,6 +804,7 @@ def calibrate(options, name, fit_names, model, aero, base_profile, assignments, 
       rig calibrate sweep --save-profile court2
       rig calibrate sweep --fit mu,e_y,launch_vy_per_hz --model slide
       rig calibrate sweep --model roll --fit mu --set e_y=0.7
+      rig calibrate sweep --video-bounce                  e_y and mu as the videos measured them
     """
     import spinrig.host.experiment.calibrate as cal
     from spinrig.sim.profiles import BUILT_IN, user_profile_dir
@@ -814,6 +822,12 @@ def calibrate(options, name, fit_names, model, aero, base_profile, assignments, 
     replacing = bool(save_profile) and (user_profile_dir() / f"{save_profile}.toml").exists()
     with ShotLog(db, create=False) as log:
         s = log.session(name)
+        if video_bounce:
+            measured = cal.video_constants(log, s)
+            fit_names = tuple(n for n in fit_names if n not in measured)
+            if not fit_names:
+                raise click.BadParameter("nothing left to fit once e_y and mu are the videos'", param_hint="'--fit'")
+            assignments = tuple(assignments) + tuple(measured.items())
         with simulation_errors():
             result = cal.fit_session(
                 log, s, fit_names, model=model, aero=aero, base_profile=base_profile, overrides=dict(assignments)

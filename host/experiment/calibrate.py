@@ -14,6 +14,19 @@ from spinrig.host.experiment.report import fixed, measured_shots
 from spinrig.host.experiment.shotlog import Session, ShotLog
 
 
+def video_constants(log: ShotLog, session: Session) -> dict:
+    """e_y and mu as the session's videos measured them at the 1st bounce (means over its shots)."""
+    from spinrig.host.base.errors import BadInput
+    from spinrig.host.experiment.report import video_bounce
+
+    e_y, mu, n = video_bounce(measured_shots(log, session))
+    if not n:
+        raise BadInput(
+            f"session {session.name!r} has no shot measured from video: `rig session measure {session.name} DIR` adds them"
+        )
+    return {k: v for k, v in (("e_y", e_y), ("mu", mu)) if v is not None}
+
+
 def fit_session(log: ShotLog, session: Session, fit, *, model, aero, base_profile, overrides):
     from spinrig.sim import fit_parameters
 

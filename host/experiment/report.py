@@ -8,7 +8,9 @@ Per setting, over its measured shots (status 'ok'):
 The model is evaluated at the setting's MEAN MEASURED spin, which is how Graph 4 sets each
 averaged point against the model curve; residual = measured mean - prediction. The overall
 RMS is over the settings' residuals; the per-shot RMS (each shot against the model at its own
-measured spin, the quantity `rig calibrate` minimises) is reported beside it.
+measured spin, the quantity `rig calibrate` minimises) is reported beside it. Where shots were
+measured from video (`rig measure video`), the 1st bounce's e_y and friction mu are averaged
+per setting too (columns e_y, mu, videos; absent when no video measured them).
 """
 
 from __future__ import annotations
@@ -39,6 +41,9 @@ class SettingSummary:
     first_bounce_n: int
     predicted_m: float | None = None
     residual_m: float | None = None
+    e_y: float | None = None  # mean over the shots whose video measured the 1st bounce
+    mu: float | None = None
+    video_n: int = 0
 
 
 def fixed(value: float | None, places: int, sign: bool = False) -> str:
@@ -82,12 +87,35 @@ def summarise(shots: list[ShotRecord]) -> list[SettingSummary]:
         spin = _spread([s.spin_hz for s in group])
         distance = _spread([s.distance_m for s in group])
         firsts = [s.first_bounce_m for s in group if s.first_bounce_m is not None]
+        e_y, mu, video_n = video_bounce(group)
         rows.append(
             SettingSummary(
-                setting, len(group), *spin, *distance, math.fsum(firsts) / len(firsts) if firsts else None, len(firsts)
+                setting,
+                len(group),
+                *spin,
+                *distance,
+                math.fsum(firsts) / len(firsts) if firsts else None,
+                len(firsts),
+                e_y=e_y,
+                mu=mu,
+                video_n=video_n,
             )
         )
     return rows
+
+
+def video_bounce(shots: list[Shot]) -> tuple[float | None, float | None, int]:
+    """(mean e_y, mean friction, shots) at the 1st bounce over the shots measured from video."""
+    e_ys, mus = [], []
+    for shot in shots:
+        bounce = ((shot.video() or {}).get("bounces") or [None])[0]
+        if bounce:
+            if bounce.get("e_y") is not None:
+                e_ys.append(bounce["e_y"])
+            if bounce.get("mu") is not None:
+                mus.append(bounce["mu"])
+    mean = lambda v: math.fsum(v) / len(v) if v else None  # noqa: E731
+    return mean(e_ys), mean(mus), max(len(e_ys), len(mus))
 
 
 def model_label(sim_options) -> str:
@@ -143,14 +171,22 @@ JSON_FIELDS = (
 )
 
 
+VIDEO_FIELDS = ("e_y", "mu", "video_n")  # only when some shot's video measured them
+
+
+def _fields(rows: list[SettingSummary]) -> tuple:
+    return JSON_FIELDS + (VIDEO_FIELDS if any(r.video_n for r in rows) else ())
+
+
 def as_records(rows: list[SettingSummary]) -> list[dict]:
-    return [{k: getattr(r, k) for k in JSON_FIELDS} for r in rows]
+    return [{k: getattr(r, k) for k in _fields(rows)} for r in rows]
 
 
 def as_text(session: Session, rows: list[SettingSummary], sim_options, n_shots: int, per_shot_rms: float) -> str:
     from spinrig.host.base.text import table, wrap
 
     first = any(r.first_bounce_m is not None for r in rows)
+    video = any(r.video_n for r in rows)
     cells = [
         [
             fixed(r.setting_hz, 2),
@@ -164,12 +200,14 @@ def as_text(session: Session, rows: list[SettingSummary], sim_options, n_shots: 
         ]
         + ([fixed(r.first_bounce_m, 3), r.first_bounce_n] if first else [])
         + [fixed(r.predicted_m, 3), fixed(r.residual_m, 3, sign=True)]
+        + ([fixed(r.e_y, 3), fixed(r.mu, 3), r.video_n or ""] if video else [])
         for r in rows
     ]
     headers = (
         ["set Hz", "n", "spin Hz", "± Hz", "std Hz", "dist m", "± m", "std m"]
         + (["1st m", "1st n"] if first else [])
         + ["model m", "resid m"]
+        + (["e_y", "mu", "videos"] if video else [])
     )
     setting_rms = rms(r.residual_m for r in rows)
     return "\n".join(
@@ -196,7 +234,7 @@ def as_csv(rows: list[SettingSummary]) -> str:
     import io
 
     out = io.StringIO()
-    writer = csv.DictWriter(out, JSON_FIELDS, lineterminator="\n")
+    writer = csv.DictWriter(out, _fields(rows), lineterminator="\n")
     writer.writeheader()
     writer.writerows(as_records(rows))
     return out.getvalue()

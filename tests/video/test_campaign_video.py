@@ -1,0 +1,183 @@
+"""Videos in the campaign: `video:PATH` at `session run`'s prompt on the emulated rig, `session measure`."""
+
+import json
+import os
+import shutil
+import sys
+
+import pytest
+from conftest import ruler_args
+
+sys.path.insert(0, os.path.join(os.path.dirname(__file__), "..", "experiment"))
+from experiment_support import one_line_error, rig, rig_json, xdg  # noqa: E402, F401  (fixture)
+
+from spinrig.host.emulator.harness import default_binary  # noqa: E402
+from spinrig.host.experiment.shotlog import ShotLog  # noqa: E402
+
+
+def answered(text, *args):
+    """`rig ARGS` in-process with `text` typed at its prompts."""
+    from click.testing import CliRunner
+
+    from spinrig.host.cli.main import main
+
+    return CliRunner().invoke(main, [str(a) for a in args], prog_name="rig", input=text)
+
+
+def video_args(truth):
+    return [a.replace("--ruler", "--video-ruler") for a in ruler_args(truth)]
+
+
+def logged_shots(name):
+    with ShotLog() as log:
+        return log.shots(log.session(name))
+
+
+@pytest.mark.emulator
+@pytest.mark.slow
+def test_video_entry_in_session_run_fills_both_bounces_and_spin(xdg, firmware_elf, clip):
+    from pty_operator import PtyOperator
+
+    if not default_binary().exists():
+        pytest.fail(f"{default_binary()} is missing: run `make emulator`")
+    truth = clip("backspin", spin_hz=-9.0)
+    rig_json("--json", "session", "new", "filmed", "--spins", "-9", "--trials", "1")
+    op = PtyOperator("--port", "emu://", "session", "run", "filmed", *video_args(truth))
+    try:
+        op.expect(r"Enter = spin up")
+        op.send("\r")
+        op.expect(r"f or Enter = fire")
+        op.send("f")
+        op.expect(r"press y to fire")
+        op.send("y")
+        op.expect(r"OPEN THE VALVE NOW")
+        op.send("\r")
+        op.expect(r"distance to the 2nd bounce .*video:PATH.*: $")
+        op.send("video:/no/such/clip.mp4\r")
+        op.expect(r"refused: .*no such file.*type the distance instead")
+        op.expect(r"distance to the 2nd bounce .*: $")
+        op.send(f"video:{truth['file']}\r")
+        op.expect(r"2nd bounce\s+\d\.\d{4} m", timeout=120)
+        op.expect(r"picture\s+\S+\.measure\.png")
+        op.expect(r"use the video's .*: $")
+        op.send("\r")
+        op.expect(r"logged -9 Hz trial 1: ([\d.]+) m at (-[\d.]+) Hz \(video\)")
+        assert op.wait() == 0
+    finally:
+        op.close()
+    (shot,) = logged_shots("filmed")
+    assert shot.spin_source == "video" and shot.video_path == truth["file"]
+    assert abs(shot.distance_m - truth["second_bounce_m"]) < 0.006
+    assert abs(shot.first_bounce_m - truth["first_bounce_m"]) < 0.006
+    assert abs(shot.spin_hz - truth["spin_hz"]) < 0.09
+    assert shot.video()["bounces"][0]["e_y"] == pytest.approx(truth["e_y"], abs=0.06)
+
+
+def _fired_session(name, spins, distances):
+    """A session whose shots were fired and typed in (imported as a run would have logged them)."""
+    rig_json(
+        "--json", "session", "new", name, "--spins", ",".join(map(str, spins)), "--trials", "1", "--order", "as-given"
+    )
+    with ShotLog() as log:
+        s = log.session(name)
+        for slot, distance in zip(log.plan(s), distances):
+            shot_id = log.record_firing(
+                s,
+                slot,
+                target_hz=slot.setting_hz,
+                motor_a_hz=None,
+                motor_b_hz=None,
+                valve_ms=0,
+                device_shot=None,
+                predicted_m=None,
+            )
+            if distance is not None:
+                log.record_measurement(shot_id, distance_m=distance, spin_hz=slot.setting_hz, spin_source="setting")
+
+
+@pytest.mark.slow
+def test_session_measure_matches_by_shot_number_shows_the_list_then_stores(xdg, clip, tmp_path):
+    back, top = clip("backspin", spin_hz=-9.0), clip("topspin", spin_hz=12.0, seed=5)
+    _fired_session("later", [-9, 12], [3.40, None])
+    folder = tmp_path / "clips"
+    folder.mkdir()
+    shutil.copy(top["file"], folder / "shot2.mp4")  # named by shot number, listed first by name
+    shutil.copy(back["file"], folder / "shot1.mp4")
+    listed = answered("n\n", "session", "measure", "later", folder, *video_args(back))
+    assert listed.exit_code == 0, listed.stderr
+    assert "by the shot number" in listed.stdout and "nothing written" in listed.stdout
+    assert all(s.video_path is None for s in logged_shots("later"))
+
+    doc = json.loads(rig("session", "measure", "later", folder, *video_args(back), "--yes", "--json").stdout)
+    assert doc["written"] and [r["shot"] for r in doc["shots"]] == [1, 2]
+    first, second = logged_shots("later")
+    assert first.distance_m == 3.40 and first.spin_source == "setting"  # typed numbers kept
+    assert first.video_path.endswith("shot1.mp4") and first.video()["spin_hz"] < 0
+    assert second.status == "ok" and second.spin_source == "video"  # the pending shot took the video's
+    assert abs(second.distance_m - top["second_bounce_m"]) < 0.006
+
+
+@pytest.mark.slow
+def test_session_measure_replace_takes_the_videos_numbers(xdg, clip, tmp_path):
+    back = clip("backspin", spin_hz=-9.0)
+    _fired_session("redo", [-9], [3.40])
+    folder = tmp_path / "clips"
+    folder.mkdir()
+    shutil.copy(back["file"], folder / "a.mp4")
+    result = rig("session", "measure", "redo", folder, *video_args(back), "--replace", "--yes")
+    assert result.exit_code == 0, result.stderr
+    (shot,) = logged_shots("redo")
+    assert shot.spin_source == "video" and abs(shot.distance_m - back["second_bounce_m"]) < 0.006
+
+
+def test_session_measure_refuses_an_empty_folder_and_writes_nothing(xdg, tmp_path):
+    _fired_session("empty", [-9], [3.40])
+    (tmp_path / "clips").mkdir()
+    assert "holds no videos" in one_line_error(rig("session", "measure", "empty", tmp_path / "clips"), 2)
+    assert "not a folder" in one_line_error(rig("session", "measure", "empty", tmp_path / "none"), 2)
+    line = one_line_error(
+        rig("session", "measure", "empty", tmp_path, "--video-ruler", "1,1,1,1", "--video-ruler-m", "3"), 2
+    )
+    assert "zero length" in line
+    assert all(s.video_path is None for s in logged_shots("empty"))
+
+
+@pytest.fixture
+def essay_with_videos(xdg, clip):
+    """The essay's measured shots, each given the analysis of one rendered video (as session measure stores)."""
+    truth = clip("backspin", spin_hz=-9.0)
+    analysed = json.loads(rig("measure", "video", truth["file"], *ruler_args(truth), "--json").stdout)
+    rig_json("--json", "session", "import", "--essay", "essay")
+    with ShotLog() as log:
+        for shot in log.shots(log.session("essay"), statuses=("ok",)):
+            log.attach_video(shot.id, truth["file"], json.dumps(analysed))
+    return analysed
+
+
+@pytest.mark.slow
+def test_report_shows_measured_e_y_and_friction_per_setting(essay_with_videos):
+    rows = rig_json("report", "essay", "--json")
+    bounce = essay_with_videos["bounces"][0]
+    assert all(r["e_y"] == pytest.approx(bounce["e_y"]) and r["mu"] == pytest.approx(bounce["mu"]) for r in rows)
+    assert all(r["video_n"] == r["n"] for r in rows)
+    text = rig("report", "essay").stdout
+    assert "e_y" in text and "mu" in text and f"{bounce['e_y']:.3f}" in text
+
+
+def test_report_without_videos_keeps_its_columns(xdg):
+    rig_json("--json", "session", "import", "--essay", "essay")
+    rows = rig_json("report", "essay", "--json")
+    assert "e_y" not in rows[0] and "mu" not in rows[0]
+
+
+@pytest.mark.slow
+def test_calibrate_can_hold_e_y_and_mu_at_the_videos_values(essay_with_videos):
+    held = rig_json("calibrate", "essay", "--video-bounce", "--json")
+    assert held["fit"] == ["launch_vy_per_hz2"]  # mu is the videos', no longer fitted
+    free = rig_json("calibrate", "essay", "--json")
+    assert "mu" in free["fit"] and held["rms_m"] != free["rms_m"]
+
+
+def test_calibrate_video_bounce_without_videos_exits_2(xdg):
+    rig_json("--json", "session", "import", "--essay", "essay")
+    assert "no shot measured from video" in one_line_error(rig("calibrate", "essay", "--video-bounce"), 2)

@@ -571,7 +571,7 @@ def _add_video_command():
     from spinrig.host.cli.video import measure_video, session_measure
 
     measure.add_command(measure_video)
-    session.add_command(session_measure)
+    session.add_command(db_option(session_measure))
 
 
 _add_video_command()

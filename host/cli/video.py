@@ -164,13 +164,6 @@ def analysis_options(video_ruler, video_ruler_m, video_scale, video_fps):
 @click.option("--replace", is_flag=True, help="Also replace typed distances and spins with the videos'.")
 @click.option("--yes", "-y", is_flag=True, help="Write without asking (the list is still shown).")
 @click.option("--json", "as_json", is_flag=True, help="One JSON value on stdout (needs --yes to write).")
-@click.option(
-    "--db",
-    type=click.Path(dir_okay=False, path_type=Path),
-    envvar="RIG_DB",
-    show_envvar=True,
-    help="Shot log file (default: $XDG_DATA_HOME/spinrig/shots.sqlite3).",
-)
 @pass_options
 def session_measure(
     options, name, folder, video_ruler, video_ruler_m, video_scale, video_fps, replace, yes, as_json, db

@@ -37,6 +37,7 @@ def logged_shots(name):
 @pytest.mark.slow
 def test_video_entry_in_session_run_fills_both_bounces_and_spin(xdg, firmware_elf, clip):
     from pty_operator import PtyOperator
+    from test_session_run import fire
 
     if not default_binary().exists():
         pytest.fail(f"{default_binary()} is missing: run `make emulator`")
@@ -44,15 +45,7 @@ def test_video_entry_in_session_run_fills_both_bounces_and_spin(xdg, firmware_el
     rig_json("--json", "session", "new", "filmed", "--spins", "-9", "--trials", "1")
     op = PtyOperator("--port", "emu://", "session", "run", "filmed", *video_args(truth))
     try:
-        op.expect(r"Enter = spin up")
-        op.send("\r")
-        op.expect(r"f or Enter = fire")
-        op.send("f")
-        op.expect(r"press y to fire")
-        op.send("y")
-        op.expect(r"OPEN THE VALVE NOW")
-        op.send("\r")
-        op.expect(r"distance to the 2nd bounce .*video:PATH.*: $")
+        fire(op)
         op.send("video:/no/such/clip.mp4\r")
         op.expect(r"refused: .*no such file.*type the distance instead")
         op.expect(r"distance to the 2nd bounce .*: $")

@@ -315,6 +315,8 @@ def track(cap, first) -> Track:
 def _keep_continuous(result, least=4):
     """Forgets detections that are not part of a run of `least` frames moving smoothly (noise, flicker)."""
     seen = np.isfinite(result.x)
+    if not seen.any():
+        return
     step = np.hypot(np.diff(result.x), np.diff(result.y))
     radius = result.rest_radius_px or np.sqrt(np.nanmedian(result.area) / np.pi)
     linked = seen[:-1] & seen[1:] & (step < 4.0 * radius)

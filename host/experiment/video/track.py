@@ -106,7 +106,9 @@ def collect(cap, first):
     cv2 = cv2_module()
     h, w = first.shape[:2]
     k = max(1, round(h / WORK_HEIGHT))
-    ref_small = np.ascontiguousarray(first[::k, ::k])
+    size = ((w + k - 1) // k, (h + k - 1) // k)
+    # every k-th pixel (nearest-neighbour resize picks exactly those, several times faster than slicing)
+    ref_small = cv2.resize(first, size, interpolation=cv2.INTER_NEAREST)
     ref_mean = float(sum(cv2.mean(ref_small)[:3]))
     allowance = edge_allowance(cv2, ref_small)
     threshold_map = None
@@ -114,7 +116,7 @@ def collect(cap, first):
     threshold = None
     blobs, crops = [], []
     for i, frame in enumerate(frames(cap, first)):
-        small = np.ascontiguousarray(frame[::k, ::k])
+        small = cv2.resize(frame, size, interpolation=cv2.INTER_NEAREST)
         gain = _gain(small, ref_mean)
         diff = _difference(cv2, small, ref_small, gain)
         if threshold is None and i > 0:

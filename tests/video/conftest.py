@@ -19,11 +19,12 @@ def clip(tmp_path_factory):
     made = {}
 
     def make(name, **fields):
-        if name not in made:
+        key = (name, tuple(sorted(fields.items())))
+        if key not in made:
             shot = Shot(**{**SMALL, **fields})
             suffix = "avi" if shot.codec == "mjpeg" else "mp4"
-            made[name] = render(shot, folder / f"{name}.{suffix}")
-        return made[name]
+            made[key] = render(shot, folder / f"{name}-{len(made)}.{suffix}")
+        return made[key]
 
     return make
 

@@ -41,7 +41,7 @@ def test_video_entry_in_session_run_fills_both_bounces_and_spin(xdg, firmware_el
 
     if not default_binary().exists():
         pytest.fail(f"{default_binary()} is missing: run `make emulator`")
-    truth = clip("backspin", spin_hz=-9.0)
+    truth = clip("backspin", spin_hz=-9.0, fit_until_m=3.7)
     rig_json("--json", "session", "new", "filmed", "--spins", "-9", "--trials", "1")
     op = PtyOperator("--port", "emu://", "session", "run", "filmed", *video_args(truth))
     try:
@@ -90,7 +90,7 @@ def _fired_session(name, spins, distances):
 
 @pytest.mark.slow
 def test_session_measure_matches_by_shot_number_shows_the_list_then_stores(xdg, clip, tmp_path):
-    back, top = clip("backspin", spin_hz=-9.0), clip("topspin", spin_hz=12.0, seed=5)
+    back, top = clip("backspin", spin_hz=-9.0, fit_until_m=3.7), clip("topspin", spin_hz=12.0, seed=5, fit_until_m=3.7)
     _fired_session("later", [-9, 12], [3.40, None])
     folder = tmp_path / "clips"
     folder.mkdir()
@@ -112,7 +112,7 @@ def test_session_measure_matches_by_shot_number_shows_the_list_then_stores(xdg, 
 
 @pytest.mark.slow
 def test_session_measure_replace_takes_the_videos_numbers(xdg, clip, tmp_path):
-    back = clip("backspin", spin_hz=-9.0)
+    back = clip("backspin", spin_hz=-9.0, fit_until_m=3.7)
     _fired_session("redo", [-9], [3.40])
     folder = tmp_path / "clips"
     folder.mkdir()
@@ -138,7 +138,7 @@ def test_session_measure_refuses_an_empty_folder_and_writes_nothing(xdg, tmp_pat
 @pytest.fixture
 def essay_with_videos(xdg, clip):
     """The essay's measured shots, each given the analysis of one rendered video (as session measure stores)."""
-    truth = clip("backspin", spin_hz=-9.0)
+    truth = clip("backspin", spin_hz=-9.0, fit_until_m=3.7)
     analysed = json.loads(rig("measure", "video", truth["file"], *ruler_args(truth), "--json").stdout)
     rig_json("--json", "session", "import", "--essay", "essay")
     with ShotLog() as log:

@@ -26,7 +26,7 @@ def measured(truth, *extra):
 
 
 def test_backspin_shot_gives_both_bounces_spin_and_launch(clip):
-    truth = clip("backspin", spin_hz=-9.0)
+    truth = clip("backspin", spin_hz=-9.0, fit_until_m=3.7)
     doc = measured(truth)
     assert abs(doc["second_bounce_m"] - truth["second_bounce_m"]) * 1000 < DISTANCE_MM
     assert abs(doc["first_bounce_m"] - truth["first_bounce_m"]) * 1000 < DISTANCE_MM
@@ -41,7 +41,7 @@ def test_backspin_shot_gives_both_bounces_spin_and_launch(clip):
 
 
 def test_json_has_every_documented_field(clip):
-    doc = measured(clip("backspin", spin_hz=-9.0))
+    doc = measured(clip("backspin", spin_hz=-9.0, fit_until_m=3.7))
     for name in (
         "fps frames scale_px_per_m ball_radius_px launch_frame launch_speed_mps launch_angle_deg spin_hz "
         "spin_unc_hz first_bounce_m second_bounce_m second_bounce_unc_m bounces warnings"
@@ -51,7 +51,7 @@ def test_json_has_every_documented_field(clip):
 
 
 def test_topspin_sign_is_positive_and_uncertainty_covers_the_error(clip):
-    truth = clip("topspin", spin_hz=12.0, seed=5)
+    truth = clip("topspin", spin_hz=12.0, seed=5, fit_until_m=3.7)
     doc = measured(truth)
     assert doc["spin_hz"] > 0
     assert abs(doc["spin_hz"] - truth["spin_hz"]) <= max(doc["spin_unc_hz"], 0.005 * 12)
@@ -75,7 +75,7 @@ def test_rolled_camera_is_levelled_by_the_ruler(clip):
 
 
 def test_without_calibration_the_ball_gives_the_scale_with_a_wide_uncertainty(clip):
-    truth = clip("backspin", spin_hz=-9.0)
+    truth = clip("backspin", spin_hz=-9.0, fit_until_m=3.7)
     result = rig("measure", "video", truth["file"], "--json")
     doc = json.loads(result.stdout)
     assert abs(doc["scale_px_per_m"] / truth["px_per_m"] - 1) < 0.1
@@ -110,7 +110,7 @@ def test_mjpeg_video_is_measured_too(clip):
 
 
 def test_human_output_is_one_short_block_and_plot_and_track_are_written(clip, tmp_path):
-    truth = clip("backspin", spin_hz=-9.0)
+    truth = clip("backspin", spin_hz=-9.0, fit_until_m=3.7)
     png, track = tmp_path / "shot.png", tmp_path / "shot.csv"
     result = rig("measure", "video", truth["file"], *ruler_args(truth), "--plot", png, "--track", track)
     assert result.exit_code == 0, result.stderr
@@ -145,7 +145,7 @@ def test_a_file_that_is_no_video_exits_2_naming_the_fix(tmp_path, content, words
 
 
 def test_a_damaged_video_exits_2(clip, tmp_path):
-    truth = clip("backspin", spin_hz=-9.0)
+    truth = clip("backspin", spin_hz=-9.0, fit_until_m=3.7)
     data = open(truth["file"], "rb").read()
     damaged = tmp_path / "damaged.mp4"
     damaged.write_bytes(data[:4096])  # the header without the frames it describes

@@ -168,9 +168,9 @@ def analyse(path, *, fps=None, ruler=None, ruler_m=None, scale=None, origin=None
             "film from a fixed tripod with the whole flight in view"
         )
     whole = seen & ~tr.partial
-    radius_px = tr.rest_radius_px or float(np.median(np.sqrt(tr.area[whole] / np.pi))) if whole.any() else 0.0
-    if not radius_px:
+    if not whole.any():
         raise NotMeasured(f"{info.path}: the ball is never seen whole: keep the whole flight in the picture")
+    radius_px = tr.rest_radius_px or float(np.median(np.sqrt(tr.area[whole] / np.pi)))
     cal = _calibration(ruler, ruler_m, scale, radius_px, warnings)
 
     if origin is not None:

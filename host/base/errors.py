@@ -5,6 +5,7 @@ The exit code each class means is not here: host/cli/exitcodes.py maps classes t
     RigError
     ├── BadInput           a value, name or file the user gave is wrong
     ├── NotReadyInTime     the rig did not reach READY within the timeout
+    ├── NotMeasured        a good video in which nothing could be measured (no ball)
     ├── Unreachable        no port, no HELLO, the link was lost
     ├── DeviceFault        the rig latched a fault or an emergency stop
     ├── DeviceError        the device refused or failed a request
@@ -31,9 +32,7 @@ class NotReadyInTime(RigError):
 
 
 class NotMeasured(RigError):
-    """The input was fine but the measurement failed (a video without a ball): exit 3."""
-
-    exit_code = NOT_READY
+    """A readable input in which the measurement failed: a video without a moving ball."""
 
 
 class Unreachable(RigError):

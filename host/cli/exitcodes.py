@@ -18,6 +18,7 @@ from spinrig.host.base.errors import (
     EmulatorError,
     LinkError,
     NakError,
+    NotMeasured,
     NotReadyInTime,
     ProtocolMismatch,
     RigError,
@@ -49,6 +50,7 @@ EXIT_CODES = (
     (BadInput, USAGE),
     (ShotLogError, USAGE),
     (NotReadyInTime, NOT_READY),
+    (NotMeasured, NOT_READY),  # `rig measure video`: the file is fine, the measurement failed
     (Unreachable, UNREACHABLE),
     (DeviceFault, DEVICE_FAULT),
     (DeviceError, UNREACHABLE),  # no reply, link lost, protocol mismatch, a request too new

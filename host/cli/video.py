@@ -4,7 +4,7 @@ from pathlib import Path
 
 import click
 
-from spinrig.host.cli.main import pass_options
+from spinrig.host.cli.main import json_flag, pass_options
 from spinrig.host.cli.output import emit_json
 
 
@@ -56,7 +56,7 @@ def _writable(path, option):
 @click.option(
     "--origin", type=Numbers(2, "X,Y"), help="Pixel of the ball's centre at release (default: where it rests)."
 )
-@click.option("--json", "as_json", is_flag=True, help="One JSON object on stdout.")
+@json_flag("One JSON object on stdout.")
 @click.option(
     "--plot",
     "plot_path",
@@ -67,7 +67,7 @@ def _writable(path, option):
     "--track", "track_path", type=click.Path(dir_okay=False, path_type=Path), help="Write the per-frame track as CSV."
 )
 @pass_options
-def measure_video(options, file, fps, ruler, ruler_m, scale, origin, as_json, plot_path, track_path):
+def measure_video(options, file, fps, ruler, ruler_m, scale, origin, plot_path, track_path):
     """Distance to the 2nd bounce, both bounces and the spin from a shot's high-speed video.
 
     Film side-on from a fixed tripod, the whole flight to the 2nd bounce in view, a ruler on
@@ -91,7 +91,7 @@ def measure_video(options, file, fps, ruler, ruler_m, scale, origin, as_json, pl
     _writable(plot_path, "--plot")
     _writable(track_path, "--track")
     if plot_path is not None:
-        from spinrig.host.cli.session import simulation_errors
+        from spinrig.host.cli.exitcodes import simulation_errors
         from spinrig.sim.plots import _pyplot
 
         with simulation_errors():
@@ -103,7 +103,7 @@ def measure_video(options, file, fps, ruler, ruler_m, scale, origin, as_json, pl
         plot(result, plot_path)
     if track_path is not None:
         write_track(result, track_path)
-    if as_json or options.json:
+    if options.json:
         emit_json(result.to_dict())
     else:
         click.echo(summary(result))
@@ -163,11 +163,9 @@ def analysis_options(video_ruler, video_ruler_m, video_scale, video_fps):
 @video_options
 @click.option("--replace", is_flag=True, help="Also replace typed distances and spins with the videos'.")
 @click.option("--yes", "-y", is_flag=True, help="Write without asking (the list is still shown).")
-@click.option("--json", "as_json", is_flag=True, help="One JSON value on stdout (needs --yes to write).")
+@json_flag("One JSON value on stdout (needs --yes to write).")
 @pass_options
-def session_measure(
-    options, name, folder, video_ruler, video_ruler_m, video_scale, video_fps, replace, yes, as_json, db
-):
+def session_measure(options, name, folder, video_ruler, video_ruler_m, video_scale, video_fps, replace, yes, db):
     """Analyse a folder of a session's shot videos and store each in the shot log.
 
     Videos are matched to the session's fired shots by the shot number in their file names
@@ -192,7 +190,7 @@ def session_measure(
     videos = videos_in(folder)
     if not videos:
         raise BadInput(f"{folder} holds no videos (.mp4 .mov .avi .mkv .m4v): copy them from the camera first")
-    quiet = as_json or options.json
+    quiet = options.json
     with ShotLog(db, create=False) as log:
         s = log.session(name)
         fired = log.shots(s, statuses=("ok", "pending"))

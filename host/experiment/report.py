@@ -104,7 +104,7 @@ def summarise(shots: list[ShotRecord]) -> list[SettingSummary]:
     return rows
 
 
-def video_bounce(shots: list[Shot]) -> tuple[float | None, float | None, int]:
+def video_bounce(shots: list[ShotRecord]) -> tuple[float | None, float | None, int]:
     """(mean e_y, mean friction, shots) at the 1st bounce over the shots measured from video."""
     e_ys, mus = [], []
     for shot in shots:

@@ -7,7 +7,7 @@ import re
 from dataclasses import dataclass
 from pathlib import Path
 
-from spinrig.host.base.errors import RigError
+from spinrig.host.base.errors import NotMeasured
 
 VIDEO_SUFFIXES = (".mp4", ".mov", ".avi", ".mkv", ".m4v")
 _NUMBER = re.compile(r"(\d+)")
@@ -35,7 +35,7 @@ def plot_path_for(video: Path) -> Path:
 
 
 def analyse_shot(path, video_options: dict, plot: bool = True) -> VideoShot:
-    """Analyses one shot's video; a RigError (one line) when the file or the measurement fails.
+    """Analyses one shot's video; a BadInput or NotMeasured (one line) when the file or the measurement fails.
 
     The plot goes beside the video (NAME.measure.png) when matplotlib is there.
     """
@@ -45,7 +45,7 @@ def analyse_shot(path, video_options: dict, plot: bool = True) -> VideoShot:
     result = analyse(path, **video_options)
     if result.second_bounce_m is None:
         why = next((w for w in result.warnings if "bounce" in w), "no 2nd bounce found")
-        raise RigError(f"{path}: {why}")
+        raise NotMeasured(f"{path}: {why}")
     picture = None
     if plot:
         from spinrig.sim.plots import PlottingUnavailable

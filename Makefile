@@ -36,6 +36,8 @@ help:
 	@echo "make fuzz            1e6-input sanitizer fuzz of the firmware's frame parser"
 	@echo "make bench-sim       simulation benchmark (JSON)"
 	@echo "make bench-firmware  emulated-rig firmware benchmark (JSON)"
+	@echo "make video-set       render the video benchmark's test clips into build/video/"
+	@echo "make bench-video     video measurement accuracy and speed on them (JSON)"
 
 setup:
 	@firmware/toolchain/provision.sh all

@@ -109,7 +109,7 @@ def _launch(t, u, v, t_first, t_end, period):
         cv, *_ = np.linalg.lstsq(x, vs, rcond=None)
         return cu, cv, float(((x @ cu - us) ** 2).sum() + ((x @ cv - vs) ** 2).sum())
 
-    best = minimize_scalar(lambda t0: solve(t0)[2], bounds=(t_first - 1.5 * period, ts[0]), method="bounded")
+    best = minimize_scalar(lambda t0: solve(t0)[2], bounds=(t_first - 3.0 * period, ts[0]), method="bounded")
     t0 = float(best.x)
     cu, cv, _ = solve(t0)
     # as polynomials in (t - t0), highest power first, for drawing
@@ -219,6 +219,10 @@ def analyse(path, *, fps=None, ruler=None, ruler_m=None, scale=None, origin=None
     else:
         warnings.append("too few frames of the first flight to measure the launch")
 
+    # the first frame after the release (the first to differ may be later: a small move hides in noise)
+    launch_frame = tr.launch_frame
+    if launch is not None and origin_source == "rest":
+        launch_frame = min(tr.launch_frame, int(math.floor(launch[0] * rate)) + 1)
     forward_sign = 1.0 if cal.forward[0] >= 0 else -1.0
     t_b1 = fits[0].t_s if fits[0] else math.inf
     t_b2 = fits[1].t_s if fits[1] else math.inf
@@ -257,7 +261,7 @@ def analyse(path, *, fps=None, ruler=None, ruler_m=None, scale=None, origin=None
         ball_radius_px=radius_px,
         origin_px=[float(ox), float(oy)],
         origin_source=origin_source,
-        launch_frame=tr.launch_frame,
+        launch_frame=launch_frame,
         launch_speed_mps=speed,
         launch_angle_deg=angle,
         spin_hz=spin1.hz,

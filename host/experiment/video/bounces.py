@@ -15,7 +15,8 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.optimize import minimize_scalar
 
-WINDOW_S = 0.1  # each side of a bounce
+WINDOW_S = 0.13  # each side of a bounce: long enough to average the noise, short for the model
+EXCLUDE_PERIODS = 1.0  # frames this close (in frame periods) to the contact are left out
 MIN_SIDE = 5  # frames each side a fit needs
 
 
@@ -69,7 +70,12 @@ def fit(t, u, v, j, lo_s, hi_s):
     period = _period(t)
     t_guess = t[j]
     for _ in range(2):
-        near = (np.abs(t - t_guess) > 1.0 * period) & (np.abs(t - t_guess) < WINDOW_S) & (t > lo_s) & (t < hi_s)
+        near = (
+            (np.abs(t - t_guess) > EXCLUDE_PERIODS * period)
+            & (np.abs(t - t_guess) < WINDOW_S)
+            & (t > lo_s)
+            & (t < hi_s)
+        )
         ts, us, vs = t[near], u[near], v[near]
         if (ts < t_guess).sum() < MIN_SIDE or (ts > t_guess).sum() < MIN_SIDE:
             return None

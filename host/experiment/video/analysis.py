@@ -12,7 +12,7 @@ from scipy.optimize import minimize_scalar
 from spinrig.host.base.errors import BadInput, NotMeasured
 from spinrig.host.experiment.video import bounces as bounce_fit
 from spinrig.host.experiment.video import calibration
-from spinrig.host.experiment.video.decode import PHONE_FPS_BELOW, open_video
+from spinrig.host.experiment.video.decode import PHONE_FPS_BELOW, cv2_module, open_video
 from spinrig.host.experiment.video.spin import fit_rate, marker_angle
 from spinrig.host.experiment.video.track import track
 
@@ -156,11 +156,16 @@ def analyse(path, *, fps=None, ruler=None, ruler_m=None, scale=None, origin=None
     if scale is not None:
         calibration.from_scale(scale)
     cap, info, first = open_video(path)
+    cv2 = cv2_module()
+    threads = cv2.getNumThreads()
+    # OpenCV's own threads only cost on these small images, and the decoder's threads want the cores
+    cv2.setNumThreads(1)
     try:
         rate, fps_source = _fps(info, fps, warnings)
         tr = track(cap, first)
     finally:
         cap.release()
+        cv2.setNumThreads(threads)
     seen = np.isfinite(tr.x)
     if not seen.any():
         raise NotMeasured(

@@ -274,10 +274,14 @@ def track(cap, first) -> Track:
     close_px = 3 if result.rest_radius_px is None else max(3, int(result.rest_radius_px / 3))
     # the moving ball: per frame, the blob that is not the ghost and continues the track
     last = None
+    settled = ghost_frames[0] + 3 if ghost_frames else n  # from here on the ghost's crops hold only the scene
     for i in range(n):
         candidates = []
         for crop in crops[i]:
             x0, y0, x1, y1 = crop.box
+            if i >= settled and x0 <= ghost[0] <= x1 and y0 <= ghost[1] <= y1 and last is not None:
+                if np.hypot(*(last - ghost)) > 4 * (result.rest_radius_px or 4 * k):
+                    continue
             mask = _silhouette(cv2, crop.pixels, scene[y0:y1, x0:x1], crop.gain, full_threshold, close_px)
             if mask is None:
                 continue

@@ -145,6 +145,17 @@ def _bounce_doc(fit, cal, spin_in, spin_out, number, warnings):
 
 def analyse(path, *, fps=None, ruler=None, ruler_m=None, scale=None, origin=None) -> VideoResult:
     """Measures one shot's video (see host/EXPERIMENT.md, "Measuring a shot from video")."""
+    cv2 = cv2_module()
+    threads = cv2.getNumThreads()
+    # OpenCV's own threads only cost on these small images, and the decoder's threads want the cores
+    cv2.setNumThreads(1)
+    try:
+        return _analyse(path, fps=fps, ruler=ruler, ruler_m=ruler_m, scale=scale, origin=origin)
+    finally:
+        cv2.setNumThreads(threads)
+
+
+def _analyse(path, *, fps, ruler, ruler_m, scale, origin) -> VideoResult:
     start = time.perf_counter()
     warnings = []
     if ruler is not None and scale is not None:
@@ -156,16 +167,11 @@ def analyse(path, *, fps=None, ruler=None, ruler_m=None, scale=None, origin=None
     if scale is not None:
         calibration.from_scale(scale)
     cap, info, first = open_video(path)
-    cv2 = cv2_module()
-    threads = cv2.getNumThreads()
-    # OpenCV's own threads only cost on these small images, and the decoder's threads want the cores
-    cv2.setNumThreads(1)
     try:
         rate, fps_source = _fps(info, fps, warnings)
         tr = track(cap, first)
     finally:
         cap.release()
-        cv2.setNumThreads(threads)
     seen = np.isfinite(tr.x)
     if not seen.any():
         raise NotMeasured(

@@ -21,6 +21,9 @@ from spinrig.host.experiment.video.decode import cv2_module
 MIN_ELONGATION = 0.45  # below this the dark texture is no line (no marker visible)
 MIN_FRAMES = 8
 COVERAGE = 2.0  # the reported uncertainty in standard errors (about 95 % for independent residuals)
+# Motion blur widens the line along the flight, pulling its angle toward the direction of flight,
+# which turns by some 45 degrees over a flight: a drift of up to ~0.01 Hz the residuals cannot show.
+SYSTEMATIC_HZ = 0.01
 
 
 @dataclass(frozen=True)
@@ -86,5 +89,5 @@ def fit_rate(frames, t, angles, elongations, forward_sign):
         if math.isfinite(r) and r > 0:
             se *= math.sqrt((1 + r) / (1 - min(r, 0.9)))
     hz = forward_sign * slope / (2 * math.pi)
-    unc = max(COVERAGE * se / (2 * math.pi), 1e-3)
+    unc = math.hypot(COVERAGE * se / (2 * math.pi), SYSTEMATIC_HZ)
     return SpinFit(float(hz), float(unc), f, a, tt, float(slope), float(intercept))

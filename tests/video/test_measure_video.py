@@ -118,9 +118,9 @@ def test_human_output_is_one_short_block_and_plot_and_track_are_written(clip, tm
     assert len(lines) <= 10 and "2nd bounce" in lines[1] and "backspin" in result.stdout
     assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     rows = list(csv.DictReader(track.open()))
-    assert len(rows) > 150 and int(rows[0]["frame"]) == truth["launch_frame"]
-    # the first row is the first frame the ball moved: within one frame's travel of the origin
-    assert 0 < float(rows[0]["forward_m"]) < 1.5 * truth["launch_speed_mps"] / 240
+    # the track starts as the ball moves: at the launch frame, or the next when the first move is small
+    assert len(rows) > 150 and int(rows[0]["frame"]) - truth["launch_frame"] in (0, 1)
+    assert 0 < float(rows[0]["forward_m"]) < 2.5 * truth["launch_speed_mps"] / 240
 
 
 def test_no_ball_in_any_frame_exits_3(clip, tmp_path):

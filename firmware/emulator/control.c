@@ -130,6 +130,7 @@ static cmd_result_t cmd_status(rig_t *rig, int argc, char **argv, json_t *j, cha
   j_num(j, "supply", rig->supply);
   j_num(j, "ball_k", rig->opt.ball_k);
   j_int(j, "ppr", rig->opt.ppr);
+  wiring_status(rig, j);
   motors_status(rig, j);
   faults_status(rig, j);
   gpio_status(rig, j);

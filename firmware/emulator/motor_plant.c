@@ -4,6 +4,7 @@
  *   d > 0, a = 1, b = 0  forward       d > 0, a = 0, b = 1  reverse
  *   d > 0, a = b         brake (both outputs at the same rail: motor shorted, fast stop)
  *   d = 0                coast (outputs off: only friction slows the shaft)
+ * Leads reversed at the outputs: the same, with forward and reverse turning the other way.
  * Drive voltage fraction u = d * supply (supply = 1 nominal, < 1 when the supply sags).
  *
  * Speed, first order (averaged over the PWM period):
@@ -52,7 +53,8 @@ void motor_target(const motor_plant_t *m, double *hz_ss, double *tau_s) {
   if (s == BRIDGE_FWD || s == BRIDGE_REV) {
     double u = m->en_duty * m->supply;
     double db = m->p.deadband;
-    if (u > db) *hz_ss = m->p.no_load_hz * (u - db) / (1.0 - db) * (s == BRIDGE_FWD ? 1.0 : -1.0);
+    double sign = (s == BRIDGE_FWD) != (m->reversed != 0) ? 1.0 : -1.0;
+    if (u > db) *hz_ss = m->p.no_load_hz * (u - db) / (1.0 - db) * sign;
     *tau_s = m->p.tau_s;
   } else if (s == BRIDGE_BRAKE) {
     double d = m->en_duty;

@@ -19,6 +19,7 @@ typedef struct {
   int in_a, in_b; /* IN1/IN2 (or IN3/IN4) levels */
   double supply;  /* 0..1: supply sag factor on the drive voltage */
   int stalled;    /* shaft locked */
+  int reversed;   /* leads swapped at the bridge: the shaft turns against the IN pins */
   /* state */
   double hz;    /* shaft speed, own frame (revolutions per second) */
   double turns; /* shaft angle, revolutions (signed, accumulated) */

@@ -14,6 +14,17 @@
 #include "pwm_decode.h"
 #include "rig_defaults.h"
 
+/* Wiring mistakes (--wiring, wiring.c); per motor [0] = A, [1] = B. */
+typedef struct {
+  int enable_jumper[2]; /* ENx jumper left on: the bridge ignores the PWM pin (full drive) */
+  int reversed[2];      /* the motor's leads the other way round at the bridge's outputs */
+  int dead_encoder[2];  /* an encoder that never counts (its pin floats to the pull-up) */
+  int noisy_encoder[2]; /* spurious pulses on the encoder line, also with the shaft at rest */
+  int encoders_swapped; /* encoder A on D3 (INT1), encoder B on D2 (INT0) */
+  int no_supply;        /* no motor supply on the L298N */
+  int valve_unheard;    /* nothing listens on the valve pin */
+} rig_wiring_t;
+
 typedef struct {
   const char *elf;
   const char *eeprom; /* NULL: no persistence */
@@ -24,6 +35,7 @@ typedef struct {
   uint64_t seed;
   int trace;
   const char *bootloader; /* Intel HEX for the boot section; NULL: none (reset starts at 0) */
+  rig_wiring_t wiring;
 } rig_options_t;
 
 typedef struct {
@@ -38,6 +50,8 @@ typedef struct {
   int64_t enc_k;
   uint64_t enc_pulses; /* rising edges emitted */
   int enc_unplugged;
+  int enc_glitch;     /* a noise glitch is inverting the line right now */
+  uint64_t enc_noise; /* spurious rising edges emitted (noisy_encoder) */
   /* last values reported in the trace */
   double traced_duty;
   bridge_state_t traced_state;
@@ -114,6 +128,7 @@ typedef struct rig_t {
   double supply;
   avr_cycle_count_t plant_cycle;
   gpio_pin_t gpio[RIG_GPIO_PINS];
+  uint64_t valve_clicks; /* pulses the valve on RIG_VALVE_PIN answered (none when valve_unheard) */
   uart_bridge_t uart;
   control_t ctl;
   /* resets */
@@ -149,6 +164,10 @@ void motors_sync(rig_t *rig, avr_cycle_count_t cycle);
 void motors_set_fault(rig_t *rig, int motor, const char *what, int on);
 void motors_inputs_changed(rig_t *rig);
 void motors_status(rig_t *rig, json_t *j);
+
+/* ---- wiring mistakes (wiring.c) ---- */
+int wiring_parse(const char *list, rig_wiring_t *w, char *err, size_t errlen); /* 0 ok, -1 err */
+void wiring_status(rig_t *rig, json_t *j);
 
 /* ---- GPIO / valve probe (rig_gpio.c) ---- */
 void gpio_init(rig_t *rig);

@@ -23,6 +23,12 @@
 /* ---- encoders: single-channel discs on INT0/INT1 ---- */
 #define RIG_PPR 20 /* rising edges per revolution; 0 = none fitted */
 #define RIG_PPR_MAX 10000
+#define RIG_NOISE_RATE_HZ 25.0 /* noisy_encoder: mean rate of the spurious pulses (Poisson) */
+#define RIG_NOISE_GLITCH_US 20 /* ... each one inverts the line this long */
+
+/* ---- the valve: a solenoid driver on D8 (the README's pin for valve_pin 8) ---- */
+#define RIG_VALVE_PIN 8
+#define RIG_VALVE_MIN_PULSE_S 0.005 /* a shorter pulse does not move the solenoid */
 
 /* ---- timing of the harness, in simulated time ---- */
 #define RIG_PLANT_PERIOD_US 100       /* plant integration + encoder edge re-prediction */

@@ -79,7 +79,7 @@ static void usage(FILE *f) {
           "usage: rig-emulator --elf PATH [--eeprom FILE] [--ppr N] [--speed X]\n"
           "                    [--no-load-hz A[,B]] [--tau S[,S]] [--deadband F[,F]]\n"
           "                    [--coast-tau S[,S]] [--brake-tau S[,S]] [--ball K] [--seed N] [--trace]\n"
-          "                    [--bootloader HEX]\n"
+          "                    [--bootloader HEX] [--wiring FAULT[,FAULT...]]\n"
           "Runs the firmware in simavr (ATmega328P, 16 MHz) with two motor plants, encoders,\n"
           "a GPIO probe and UART0 on a pty. First stdout line: {\"pty\": ...}; then line commands\n"
           "on stdin with one JSON reply each (send `help`). See firmware/emulator/README.md.\n");
@@ -138,6 +138,7 @@ static void parse_options(int argc, char **argv, rig_options_t *o) {
     O_SEED,
     O_TRACE,
     O_BOOTLOADER,
+    O_WIRING,
     O_HELP
   };
   static const struct option longopts[] = {
@@ -154,6 +155,7 @@ static void parse_options(int argc, char **argv, rig_options_t *o) {
       {"seed", required_argument, NULL, O_SEED},
       {"trace", no_argument, NULL, O_TRACE},
       {"bootloader", required_argument, NULL, O_BOOTLOADER},
+      {"wiring", required_argument, NULL, O_WIRING},
       {"help", no_argument, NULL, O_HELP},
       {NULL, 0, NULL, 0},
   };
@@ -215,6 +217,11 @@ static void parse_options(int argc, char **argv, rig_options_t *o) {
       case O_BOOTLOADER:
         o->bootloader = optarg;
         break;
+      case O_WIRING: {
+        char err[512];
+        if (wiring_parse(optarg, &o->wiring, err, sizeof err) != 0) bad_argument("%s", err);
+        break;
+      }
       case O_HELP:
         usage(stdout);
         exit(0);
@@ -421,6 +428,7 @@ static void print_banner(rig_t *rig) {
   j_num(&j, NULL, rig->opt.motor[0].no_load_hz);
   j_num(&j, NULL, rig->opt.motor[1].no_load_hz);
   j_close(&j);
+  wiring_status(rig, &j);
   rig_emit(rig, j_finish(&j));
 }
 

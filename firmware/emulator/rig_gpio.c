@@ -1,4 +1,5 @@
-/* Valve/GPIO probe: level changes of the free pins (D8, D11-D13, A0-A5) with their sim time.
+/* Valve/GPIO probe: level changes of the free pins (D8, D11-D13, A0-A5) with their sim time;
+ * the valve's solenoid driver on D8 clicks at every high pulse long enough to move it.
  * A pin counts as high only while driven high (DDR and PORT bits set): an input, with or
  * without pull-up, cannot switch a valve driver. */
 #include <math.h>
@@ -25,6 +26,8 @@ static void record_edge(rig_t *rig, gpio_pin_t *g, int level, avr_cycle_count_t 
   } else if (g->rises > g->pulses) {
     g->pulses++;
     g->last_high_s = rig_seconds(rig, now - g->high_since);
+    if (g->pin == RIG_VALVE_PIN && !rig->opt.wiring.valve_unheard && g->last_high_s >= RIG_VALVE_MIN_PULSE_S)
+      rig->valve_clicks++;
   }
   g->hist[g->hist_next].cycle = now;
   g->hist[g->hist_next].level = (uint8_t)level;
@@ -97,5 +100,10 @@ void gpio_status(rig_t *rig, json_t *j) {
     j_close(j);
     j_close(j);
   }
+  j_close(j);
+  j_obj(j, "valve");
+  j_int(j, "pin", RIG_VALVE_PIN);
+  j_bool(j, "listening", !rig->opt.wiring.valve_unheard);
+  j_int(j, "clicks", (long long)rig->valve_clicks);
   j_close(j);
 }

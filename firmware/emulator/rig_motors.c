@@ -21,6 +21,20 @@
 
 static avr_cycle_count_t plant_tick(avr_t *avr, avr_cycle_count_t when, void *param);
 static avr_cycle_count_t encoder_timer(avr_t *avr, avr_cycle_count_t when, void *param);
+static avr_cycle_count_t noise_timer(avr_t *avr, avr_cycle_count_t when, void *param);
+
+static int motor_index(const rig_motor_t *m) {
+  return m == &m->rig->motor[0] ? 0 : 1;
+}
+
+/* Nothing drives the encoder's pin: unplugged (inject encoder) or never counting (--wiring). */
+static int encoder_silent(const rig_motor_t *m) {
+  return m->enc_unplugged || m->rig->opt.wiring.dead_encoder[motor_index(m)];
+}
+
+static int encoder_level(const rig_motor_t *m) {
+  return (int)((m->enc_k & 1) ^ (m->enc_glitch & 1));
+}
 
 static uint16_t reg16(const avr_t *avr, int lo) {
   return avr->data[lo] | avr->data[lo + 1] << 8;
@@ -39,20 +53,20 @@ static void encoder_drive_pins(rig_t *rig) {
   avr_ioport_external_t ext = {.name = 'D', .mask = 0, .value = 0};
   for (int i = 0; i < 2; i++) {
     rig_motor_t *m = &rig->motor[i];
-    if (m->enc_unplugged) continue;
+    if (encoder_silent(m)) continue;
     ext.mask |= 1u << m->enc_bit;
-    if (m->enc_k & 1) ext.value |= 1u << m->enc_bit;
+    if (encoder_level(m)) ext.value |= 1u << m->enc_bit;
   }
   avr_ioctl(rig->avr, AVR_IOCTL_IOPORT_SET_EXTERNAL('D'), &ext);
   for (int i = 0; i < 2; i++) {
     rig_motor_t *m = &rig->motor[i];
-    if (!m->enc_unplugged) avr_raise_irq(m->enc_irq, (uint32_t)(m->enc_k & 1));
+    if (!encoder_silent(m)) avr_raise_irq(m->enc_irq, (uint32_t)encoder_level(m));
   }
 }
 
 static void encoder_step(rig_t *rig, rig_motor_t *m, int64_t k) {
   m->enc_k = k;
-  if (m->enc_unplugged) return;
+  if (encoder_silent(m)) return;
   if (k & 1) m->enc_pulses++;
   encoder_drive_pins(rig);
 }
@@ -105,6 +119,28 @@ static avr_cycle_count_t encoder_timer(avr_t *avr, avr_cycle_count_t when, void 
   return next > when ? next : 0;
 }
 
+/* noisy_encoder: glitches at random (exponential intervals, mean 1 / RIG_NOISE_RATE_HZ), each
+ * inverting the line for RIG_NOISE_GLITCH_US: one spurious rising edge per glitch, moving or not. */
+static avr_cycle_count_t noise_interval(rig_t *rig) {
+  double u = ((double)(rig_random(rig) >> 11) + 0.5) / 9007199254740992.0;
+  return rig_cycles(rig, -log(u) / RIG_NOISE_RATE_HZ) + 1;
+}
+
+static avr_cycle_count_t noise_timer(avr_t *avr, avr_cycle_count_t when, void *param) {
+  rig_motor_t *m = param;
+  rig_t *rig = m->rig;
+  (void)avr;
+  motors_sync(rig, when);
+  if (encoder_silent(m)) {
+    m->enc_glitch = 0;
+    return when + noise_interval(rig);
+  }
+  m->enc_glitch = !m->enc_glitch;
+  if (encoder_level(m)) m->enc_noise++; /* the glitch raised the line, or its end did */
+  encoder_drive_pins(rig);
+  return when + (m->enc_glitch ? rig_cycles(rig, 1e-6 * RIG_NOISE_GLITCH_US) : noise_interval(rig));
+}
+
 static avr_cycle_count_t plant_tick(avr_t *avr, avr_cycle_count_t when, void *param) {
   rig_t *rig = param;
   (void)avr;
@@ -149,6 +185,7 @@ void motors_inputs_changed(rig_t *rig) {
     int bit = en_bit[i];
     pwm_decode_timer1(&regs, i, (avr->data[REG_DDRB] >> bit) & 1, (avr->data[REG_PORTB] >> bit) & 1, &pwm[i]);
     for (int k = 0; k < 2; k++) in[i][k] = driven_high(avr, REG_DDRD, REG_PORTD, in_bits[i][k]);
+    if (rig->opt.wiring.enable_jumper[i]) pwm[i].duty = 1.0; /* EN tied to 5 V, whatever D9/D10 do */
     motor_plant_t *p = &rig->motor[i].plant;
     if (pwm[i].duty != p->en_duty || in[i][0] != p->in_a || in[i][1] != p->in_b) changed = 1;
     rig->motor[i].pwm = pwm[i];
@@ -184,10 +221,11 @@ void motors_init(rig_t *rig) {
     m->name = (char)('a' + i);
     m->spin_sign = i == 0 ? 1.0 : -1.0;
     m->plant.p = rig->opt.motor[i];
-    m->plant.supply = rig->supply;
-    m->enc_bit = i == 0 ? PIN_ENC_A_BIT : PIN_ENC_B_BIT;
+    m->plant.reversed = rig->opt.wiring.reversed[i];
+    m->enc_bit = (i == 0) != (rig->opt.wiring.encoders_swapped != 0) ? PIN_ENC_A_BIT : PIN_ENC_B_BIT;
     m->enc_irq = avr_io_getirq(avr, AVR_IOCTL_IOPORT_GETIRQ('D'), m->enc_bit);
     m->traced_state = BRIDGE_COAST;
+    m->plant.supply = rig->opt.wiring.no_supply ? 0.0 : rig->supply;
   }
   rig->plant_cycle = avr->cycle;
   motors_after_reset(rig);
@@ -206,7 +244,10 @@ void motors_after_reset(rig_t *rig) {
   if (encoders_fitted(rig)) {
     for (int i = 0; i < 2; i++) {
       rig_motor_t *m = &rig->motor[i];
-      if (!m->enc_unplugged && (m->enc_k & 1)) avr->data[REG_PIND] |= (uint8_t)(1u << m->enc_bit);
+      m->enc_glitch = 0;
+      if (!encoder_silent(m) && (m->enc_k & 1)) avr->data[REG_PIND] |= (uint8_t)(1u << m->enc_bit);
+      if (rig->opt.wiring.noisy_encoder[i])
+        avr_cycle_timer_register(avr, noise_interval(rig), noise_timer, m);
     }
     encoder_drive_pins(rig);
   }
@@ -232,7 +273,7 @@ void motors_set_fault(rig_t *rig, int motor, const char *what, int on) {
       }
     }
   } else if (!strcmp(what, "supply")) {
-    m->plant.supply = rig->supply;
+    m->plant.supply = rig->opt.wiring.no_supply ? 0.0 : rig->supply;
   }
   encoder_reschedule(rig, m);
 }
@@ -258,7 +299,12 @@ void motors_status(rig_t *rig, json_t *j) {
     j_num(j, "target_hz", m->plant.stalled ? 0.0 : hz_ss);
     j_num(j, "turns", m->plant.turns);
     j_int(j, "pulses", (long long)m->enc_pulses);
-    j_str(j, "encoder", !encoders_fitted(rig) ? "none" : m->enc_unplugged ? "unplugged" : "ok");
+    j_int(j, "noise_pulses", (long long)m->enc_noise);
+    j_str(j, "encoder",
+          !encoders_fitted(rig)                          ? "none"
+          : m->enc_unplugged                             ? "unplugged"
+          : rig->opt.wiring.dead_encoder[motor_index(m)] ? "dead"
+                                                         : "ok");
     j_bool(j, "stalled", m->plant.stalled);
     j_arr(j, "faults");
     if (m->enc_unplugged) j_str(j, NULL, "encoder");

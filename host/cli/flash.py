@@ -183,9 +183,15 @@ def flash(options, flash_port, project_dir):
     show_default=True,
     help="Configure a new EEPROM for the emulated encoders (enc_ppr), as the rig's builder would.",
 )
+@click.option(
+    "--wiring",
+    metavar="FAULT[,FAULT...]",
+    help="Wiring mistakes of the emulated hardware for `rig check` to find, e.g. enable_jumper_a,reversed_b "
+    "(firmware/emulator/README.md lists them).",
+)
 @json_option
 @pass_options
-def emulator(options, ppr, eeprom, speed, elf, bootloader, factory):
+def emulator(options, ppr, eeprom, speed, elf, bootloader, factory, wiring):
     """Run the emulated rig (the real firmware in simavr) in the foreground; print its pty.
 
     Another terminal then talks to it like to a real Uno. Ctrl-C (or typing quit) stops it
@@ -200,6 +206,7 @@ def emulator(options, ppr, eeprom, speed, elf, bootloader, factory):
       rig emulator --ppr 0              no encoders: open-loop spin
       rig --json emulator               {"pty": ...} on the first line
       rig emulator --bootloader         then: rig flash --port /dev/pts/N
+      rig emulator --wiring reversed_a  then: rig --port /dev/pts/N check
     \b
     Commands to type while it runs:
       inject stall a                    lock motor A's shaft (also: inject encoder b)
@@ -210,17 +217,32 @@ def emulator(options, ppr, eeprom, speed, elf, bootloader, factory):
       help                              every command
     """
     from spinrig.host.device.connection import SignalGuard
-    from spinrig.host.emulator.harness import Emulator, EmulatorError, default_bootloader, default_eeprom_path
+    from spinrig.host.emulator.harness import (
+        Emulator,
+        EmulatorError,
+        check_wiring,
+        default_bootloader,
+        default_eeprom_path,
+    )
     from spinrig.host.emulator.protocol_emu import factory_configure, is_blank
 
+    try:
+        faults = check_wiring(wiring.split(",") if wiring else ())
+    except ValueError as exc:
+        raise BadInput(f"rig emulator --wiring: {exc}") from exc
     if eeprom is None:
-        eeprom = default_eeprom_path(ppr)
+        eeprom = default_eeprom_path(ppr, faults)
     elif eeprom.lower() == "none":
         eeprom = None
     blank = is_blank(eeprom)
     try:
         emu = Emulator(
-            elf, eeprom=eeprom, ppr=ppr, speed=speed, bootloader=default_bootloader() if bootloader else None
+            elf,
+            eeprom=eeprom,
+            ppr=ppr,
+            speed=speed,
+            bootloader=default_bootloader() if bootloader else None,
+            wiring=faults,
         ).start()
     except EmulatorError as exc:
         raise Unreachable(" ".join(str(exc).split())) from exc

@@ -45,6 +45,20 @@ PLANT_OPTIONS = {
     "ball": "--ball",
 }
 MOTORS = ("a", "b", "both")
+# --wiring: the builder's mistakes the emulated hardware can have (firmware/emulator/wiring.c)
+WIRING_FAULTS = (
+    "enable_jumper_a",
+    "enable_jumper_b",
+    "reversed_a",
+    "reversed_b",
+    "dead_encoder_a",
+    "dead_encoder_b",
+    "noisy_encoder_a",
+    "noisy_encoder_b",
+    "encoders_swapped",
+    "no_supply",
+    "valve_unheard",
+)
 DEFAULT_PPR = 20  # the harness's encoders, and the firmware's enc_ppr default
 
 
@@ -66,20 +80,30 @@ def default_bootloader() -> Path:
     return repo_root() / BOOTLOADER_RELATIVE
 
 
-def default_eeprom_path(ppr: int = DEFAULT_PPR) -> Path:
+def default_eeprom_path(ppr: int = DEFAULT_PPR, wiring: tuple[str, ...] = ()) -> Path:
     """Where `emu://` keeps the EEPROM of the emulated rig with `ppr` encoder pulses per turn
-    between runs (XDG cache dir): one file per encoder fitting, since each is a rig of its own
-    (emu-eeprom.bin for the default 20 ppr, emu-eeprom-ppr0.bin without encoders, ...)."""
+    between runs (XDG cache dir): one file per encoder fitting and wiring, since each is a rig
+    of its own (emu-eeprom.bin for the default 20 ppr, emu-eeprom-ppr0.bin without encoders,
+    emu-eeprom-reversed_a.bin for a rig with motor A's leads the other way round, ...)."""
     from spinrig.host.base.folders import cache_dir
 
-    name = "emu-eeprom.bin" if ppr == DEFAULT_PPR else f"emu-eeprom-ppr{ppr}.bin"
-    return cache_dir() / name
+    parts = ([] if ppr == DEFAULT_PPR else [f"ppr{ppr}"]) + sorted(set(wiring))
+    return cache_dir() / ("-".join(["emu-eeprom", *parts]) + ".bin")
 
 
 def register() -> None:
     """Make `serial.serial_for_url("emu://...")` find host/protocol_emu.py (idempotent)."""
     if HANDLER_PACKAGE not in serial.protocol_handler_packages:
         serial.protocol_handler_packages.append(HANDLER_PACKAGE)
+
+
+def check_wiring(faults) -> tuple[str, ...]:
+    """The wiring faults as a tuple, ValueError naming an unknown one and the valid ones."""
+    faults = tuple(faults or ())
+    for fault in faults:
+        if fault not in WIRING_FAULTS:
+            raise ValueError(f"unknown wiring fault {fault!r}; valid: {', '.join(WIRING_FAULTS)}")
+    return faults
 
 
 def _format_value(value: Any) -> str:
@@ -121,6 +145,7 @@ class Emulator:
         binary: str | os.PathLike | None = None,
         trace: bool = False,
         bootloader: str | os.PathLike | None = None,
+        wiring: tuple[str, ...] | list[str] = (),
         **plant: Any,
     ):
         unknown = sorted(set(plant) - set(PLANT_OPTIONS))
@@ -134,6 +159,7 @@ class Emulator:
         self.speed = float(speed)
         self.seed = seed
         self.plant = dict(plant)
+        self.wiring = check_wiring(wiring)
         self.info: dict[str, Any] = {}
         self.events: queue.Queue[dict] = queue.Queue()
         self._trace_at_start = trace
@@ -158,6 +184,8 @@ class Emulator:
             args.append("--trace")
         if self.bootloader is not None:
             args += ["--bootloader", str(self.bootloader)]
+        if self.wiring:
+            args += ["--wiring", ",".join(self.wiring)]
         return args
 
     def start(self, timeout: float = 30.0) -> "Emulator":

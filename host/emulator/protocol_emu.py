@@ -26,7 +26,15 @@ from urllib.parse import parse_qsl, urlsplit
 from serial.serialposix import Serial as PosixSerial
 from serial.serialutil import SerialException
 
-from spinrig.host.emulator.harness import DEFAULT_PPR, Emulator, EmulatorError, default_bootloader, default_eeprom_path
+from spinrig.host.emulator.harness import (
+    DEFAULT_PPR,
+    WIRING_FAULTS,
+    Emulator,
+    EmulatorError,
+    check_wiring,
+    default_bootloader,
+    default_eeprom_path,
+)
 
 FACTORY_HELLO_TIMEOUT_S = 10.0
 
@@ -74,6 +82,10 @@ OPTIONS = {
     "ball": (_within(float, 0, 1000), "ball coupling rate 0..1000 1/s"),
     "factory": (_flag, "1 = configure a new EEPROM for the emulated encoders, 0 = leave it blank"),
     "bootloader": (_flag, "1 = boot through the Uno's optiboot (about 1.4 s after each open, as a board)"),
+    "wiring": (
+        lambda text: check_wiring(text.split(",") if text else ()),
+        f"comma-separated wiring faults: {', '.join(WIRING_FAULTS)}",
+    ),
 }
 
 
@@ -103,7 +115,7 @@ def parse_url(url: str) -> dict:
             kwargs["bootloader"] = default_bootloader() if value else None
         else:
             kwargs[key] = value
-    kwargs.setdefault("eeprom", default_eeprom_path(kwargs.get("ppr", DEFAULT_PPR)))
+    kwargs.setdefault("eeprom", default_eeprom_path(kwargs.get("ppr", DEFAULT_PPR), kwargs.get("wiring", ())))
     kwargs.setdefault("factory", True)
     return kwargs
 

@@ -35,6 +35,7 @@ OK = 0
 INTERNAL = 1  # an unexpected error: a bug; -v shows the traceback
 USAGE = 2  # bad input: unknown option, out-of-range value, malformed --set, port choice
 NOT_READY = 3  # the rig did not reach READY in time
+CHECK_FAILED = 3  # `rig check`: a bring-up check failed (the rig is not ready for use either)
 UNREACHABLE = 4  # no device, no HELLO, lost connection, protocol mismatch
 DEVICE_FAULT = 5  # the device latched a fault or an emergency stop
 INTERRUPTED = 130  # Ctrl-C (128 + SIGINT); SIGTERM/SIGHUP give 128 + their number

@@ -22,6 +22,7 @@ COMMANDS = {
     "spin": "spinrig.host.cli.spin:spin",
     "config": "spinrig.host.cli.config:config",
     "tune": "spinrig.host.cli.tune:tune",
+    "check": "spinrig.host.cli.check:check",
     "flash": "spinrig.host.cli.flash:flash",
     "emulator": "spinrig.host.cli.flash:emulator",
     "predict": "spinrig.host.cli.simulation:predict",

@@ -45,11 +45,28 @@ class OperatorConsole:
     as a campaign, shows those).
     """
 
-    def __init__(self, rig, keys, target_hz, screen, respin, legend=KEY_LEGEND, wait_pulse=True):
+    def __init__(
+        self,
+        rig,
+        keys,
+        target_hz,
+        screen,
+        respin,
+        legend=KEY_LEGEND,
+        wait_pulse=True,
+        before_fire=None,
+        not_fired=None,
+    ):
         """wait_pulse=False: fire() returns as soon as the SHOT event is in, while a fitted valve
-        may still be open; the caller then waits for the pulse itself (before any STOP)."""
+        may still be open; the caller then waits for the pulse itself (before any STOP).
+
+        before_fire(status) runs after the confirmation and before anything goes on the wire (a
+        shot log commits its firing record there); when it raises, nothing is fired. Its result
+        is handed to not_fired(record, why) when the shot then did not happen after all."""
         self.rig = rig
         self.wait_pulse = wait_pulse
+        self.before_fire = before_fire
+        self.not_fired = not_fired
         self.keys = keys
         self.target_hz = target_hz
         self.screen = screen
@@ -129,22 +146,29 @@ class OperatorConsole:
         ):
             self.screen.say("not fired")
             return
+        record = self.before_fire(self.status) if self.before_fire else None
         try:
             shot = fire_shot(
                 self.rig, self.target_hz, wait_for_manual_valve=self._manual_valve, wait_pulse=self.wait_pulse
             )
         except NakError as exc:
+            self._did_not_fire(record, f"the rig refused {exc.request} ({exc.name})")
             if exc.name in ("FAULT_LATCHED", "ESTOP_LATCHED"):
                 raise
             self.screen.say(f"not fired: the rig refused {exc.request}: {exc.name} ({exc.description.rstrip('.')})")
             return
         if shot is None:
+            self._did_not_fire(record, "the operator did not open the valve")
             self.screen.say("valve not opened: no shot recorded")
             self.status = self.rig.status()
             return
         self.shots.append(shot)
         self.screen.say(shot_line(shot))
         self.status = self.rig.status()  # the shot consumed the telemetry meanwhile
+
+    def _did_not_fire(self, record, why):
+        if record is not None and self.not_fired is not None:
+            self.not_fired(record, why)
 
     def _manual_valve(self):
         """True once the operator presses Enter to say the valve is open. Any other key, or no

@@ -48,12 +48,14 @@ class Progress:
     done: dict[int, ShotRecord]  # position -> its measured shot
     skipped: dict[int, ShotRecord]  # position -> its skip record
     pending: dict[int, ShotRecord]  # position -> fired, not yet measured (the run was interrupted)
+    firing: dict[int, ShotRecord]  # position -> FIRE may have gone out, no SHOT seen: the operator says
 
     def open_slots(self, include_skipped: bool = False) -> list[Slot]:
-        """Slots still to shoot, in run order (pending ones first: the ball already flew)."""
+        """Slots still to shoot, in run order (unfinished firings first: their ball may have flown)."""
         closed = set(self.done) | (set() if include_skipped else set(self.skipped))
-        todo = [s for s in self.plan if s.position not in closed]
-        return sorted(todo, key=lambda s: (s.position not in self.pending, s.position))
+        unfinished = set(self.pending) | set(self.firing)
+        todo = [s for s in self.plan if s.position not in closed - unfinished]
+        return sorted(todo, key=lambda s: (s.position not in unfinished, s.position))
 
     @property
     def n_done(self) -> int:
@@ -65,15 +67,15 @@ class Progress:
 
 
 def progress(log: ShotLog, session: Session) -> Progress:
-    done, skipped, pending = {}, {}, {}
-    for shot in log.shots(session, statuses=("ok", "skipped", "pending")):
-        table = {"ok": done, "skipped": skipped, "pending": pending}[shot.status]
+    done, skipped, pending, firing = {}, {}, {}, {}
+    for shot in log.shots(session, statuses=("ok", "skipped", "pending", "firing")):
+        table = {"ok": done, "skipped": skipped, "pending": pending, "firing": firing}[shot.status]
         table[shot.position] = shot  # the latest record of a slot wins
     # A slot measured after an earlier skip counts as done, not skipped.
     for position in done:
         skipped.pop(position, None)
         pending.pop(position, None)
-    return Progress(tuple(log.plan(session)), done, skipped, pending)
+    return Progress(tuple(log.plan(session)), done, skipped, pending, firing)
 
 
 def done_line(name: str, prog: Progress) -> str:
@@ -127,7 +129,8 @@ def describe_session(session: Session, prog: Progress, shots: list[ShotRecord]) 
         f"  plan: {plural(len(session.spins), 'setting')} x {plural(session.trials, 'trial')}, "
         f"order {session.order_mode}{seeded}: " + ", ".join(f"{s:g}" for s in session.spins) + " Hz",
         f"  progress: {prog.n_done} of {prog.n_planned} measured, {len(prog.skipped)} skipped, "
-        f"{len(prog.pending)} fired but not measured",
+        f"{len(prog.pending)} fired but not measured"
+        + (f", {len(prog.firing)} firing unresolved (`rig session run` asks)" if prog.firing else ""),
     ]
     if session.note:
         lines.append(f"  note: {session.note}")

@@ -2,10 +2,12 @@
 
 Per slot: the prediction and its picture, load the ball (Enter), spin up as `rig spin` does,
 READY, fire (confirmed; manual valve prompted and its moment recorded), the SHOT event is
-committed at once, the motors stop (unless --keep-spinning), then the operator types the
-results. s = skip, r = redo (fire this slot again), q = quit are single keys at every prompt.
-A slot fired but not measured when the run ended (quit, Ctrl-C, kill -9, power loss) is offered
-first on the next run: its SHOT record is already in the log.
+completes the firing record committed before FIRE went out, the motors stop (unless
+--keep-spinning), then the operator types the results. s = skip, r = redo (fire this slot
+again), q = quit are single keys at every prompt. A slot fired but not measured when the run
+ended (quit, Ctrl-C, kill -9, power loss) is offered first on the next run: its record is
+already in the log. A record still "firing" (the run ended between the confirmation and the
+SHOT event) is shown first, and the operator says whether the ball flew.
 """
 
 from __future__ import annotations
@@ -150,8 +152,10 @@ class CampaignRun:
                 return self._summary(prog, finished=True)
             slot = todo[0]
             try:
-                pending = prog.pending.get(slot.position)
-                if pending is not None:
+                firing, pending = prog.firing.get(slot.position), prog.pending.get(slot.position)
+                if firing is not None:
+                    self._resume_firing(prog, slot, firing)
+                elif pending is not None:
                     self._resume_pending(prog, slot, pending)
                 else:
                     self._shoot(prog, slot)
@@ -206,9 +210,9 @@ class CampaignRun:
         self._spin_up(slot)
         self._measure(slot, self._fire(slot))
 
-    def _ask_key(self, question, accept, watch=None):
-        """Wait for one of `accept` (returned), or s/q (raised as Command); other keys re-ask.
-        `watch()` runs while waiting (it raises when the rig faults or the link dies)."""
+    def _ask_key(self, question, accept, watch=None, commands=(SKIP, QUIT)):
+        """Wait for one of `accept` (returned), or one of `commands` (raised as Command); other
+        keys re-ask. `watch()` runs while waiting (it raises when the rig faults or the link dies)."""
         self.operator.flush()  # first: a key typed after the question must count
         self.screen.ask(question)
         while True:
@@ -221,7 +225,7 @@ class CampaignRun:
                 raise Command(QUIT)
             if key in accept:
                 return key
-            if key in (SKIP, QUIT):
+            if key in commands:
                 raise Command(key)
             self.screen.ask(f"key {key!r} does nothing here: {question}")
 
@@ -275,8 +279,15 @@ class CampaignRun:
         """Fire through `rig spin`'s own console (confirmation, manual valve, NAKs, live status)."""
         from spinrig.host.device.console import OperatorConsole
 
-        # the firing is logged the moment the SHOT event is in, while the valve may still be open:
-        # a kill -9 during the pulse keeps the ball that flew
+        # the firing record is committed before FIRE goes out (a failed commit fires nothing) and
+        # completed the moment the SHOT event is in, while the valve may still be open: a kill -9
+        # at any moment keeps the ball that flew
+        intents = []
+
+        def commit_intent(status):
+            intents.append(self._record_intent(slot, status))
+            return intents[-1]
+
         console = OperatorConsole(
             self.rig,
             self.operator,
@@ -285,6 +296,8 @@ class CampaignRun:
             respin=lambda: None,
             legend=KEY_LEGEND,
             wait_pulse=False,
+            before_fire=commit_intent,
+            not_fired=lambda shot_id, why: self.log.record_not_fired(shot_id, note=f"not fired: {why}"),
         )
         while True:
             self._ask_key(
@@ -303,7 +316,8 @@ class CampaignRun:
             if not console.shots:
                 continue  # cancelled or refused: the console said why
             shot = console.shots.pop()
-            shot_id = self._record_firing(slot, shot)
+            shot_id = intents[-1]
+            self._record_shot(shot_id, shot)
             self.screen.say(f"  [logged as shot record {shot_id}]")
             if shot.valve_ms:
                 self._wait_shot_done()  # a STOP now would cut the valve pulse short
@@ -312,22 +326,33 @@ class CampaignRun:
                 self.screen.say("motors stopped while you measure")
             return shot_id
 
-    def _record_firing(self, slot: Slot, shot) -> int:
+    def _predicted(self, spin_hz):
         from spinrig.host.experiment.report import model_distances
 
-        a, b = (_finite(v) for v in shot.measured_hz)
-        opened = shot.opened_hz or (None, None)
-        spin = shot.spin_hz
-        predicted = float(model_distances([spin], self.settings.sim_options)[0]) if math.isfinite(spin) else None
-        return self.log.record_firing(
+        return float(model_distances([spin_hz], self.settings.sim_options)[0]) if math.isfinite(spin_hz) else None
+
+    def _record_intent(self, slot: Slot, status) -> int:
+        """The firing record, committed before FIRE: the speeds at READY stand in until SHOT."""
+        a, b = (_finite(v) for v in status.measured_hz)
+        return self.log.record_intent(
             self.session,
             slot,
-            target_hz=shot.target_hz,
+            target_hz=status.target_hz,
+            motor_a_hz=a,
+            motor_b_hz=b,
+            predicted_m=self._predicted((a + b) / 2) if a is not None and b is not None else None,
+        )
+
+    def _record_shot(self, shot_id: int, shot) -> None:
+        a, b = (_finite(v) for v in shot.measured_hz)
+        opened = shot.opened_hz or (None, None)
+        self.log.record_shot(
+            shot_id,
             motor_a_hz=a,
             motor_b_hz=b,
             valve_ms=shot.valve_ms,
             device_shot=shot.shot,
-            predicted_m=predicted,
+            predicted_m=self._predicted(shot.spin_hz),
             valve_opened_at=iso_utc(shot.opened_at) if shot.opened_at else None,
             opened_a_hz=_finite(opened[0]),
             opened_b_hz=_finite(opened[1]),
@@ -338,6 +363,27 @@ class CampaignRun:
             self.rig.stop()
 
     # -- results -------------------------------------------------------------------------
+    def _resume_firing(self, prog, slot: Slot, firing):
+        """A run ended between the confirmation and the SHOT event: only the operator knows."""
+        self._header(prog, slot)
+        when = (firing.recorded_at or "")[11:19]
+        self.screen.say(
+            f"shot record {firing.id}: this slot was being fired at {when} UTC when the run ended, "
+            "before the rig reported the shot"
+        )
+        answer = self._ask_key(
+            "did the ball fly? y = yes (enter its result) · n = no (shoot this slot again) · q = quit",
+            accept=("y", "n"),
+            commands=(QUIT,),
+        )
+        if answer == "n":
+            self.log.record_not_fired(firing.id, note="not fired (the operator said so after the run ended)")
+            self.screen.say(f"shot record {firing.id} kept as not fired; {self._slot_name(slot)} again")
+            return
+        self.log.confirm_flown(firing.id, note="flew (the operator said so after the run ended)")
+        self.screen.say(f"shot record {firing.id} kept as fired: enter its result")
+        self._measure(slot, firing.id)
+
     def _resume_pending(self, prog, slot: Slot, pending):
         self._header(prog, slot)
         when = (pending.recorded_at or "")[11:19]

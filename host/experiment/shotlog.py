@@ -2,9 +2,12 @@
 
 Durability rules (why the code looks the way it does):
 - WAL journal + synchronous=FULL: a committed shot survives kill -9 and power loss.
-- One transaction per event: a firing is committed the moment the SHOT event arrives (status
-  'pending'), its measurement in a second transaction (status 'ok'). A process killed while the
-  operator types loses only the text being typed; `session run` offers the pending shot again.
+- Intent first, one transaction per step: the firing record (status 'firing') is committed
+  BEFORE FIRE goes on the wire; the SHOT event completes it ('pending'); its measurement is a
+  third transaction ('ok'). A process killed at any moment leaves every ball that flew in the
+  log: a 'firing' record is shown on the next run and the operator says whether the ball flew
+  ('pending') or not ('not_fired', the slot is offered again). A firing record that cannot be
+  committed (disk full, read-only, locked) means nothing is fired.
 - Nothing is deleted: a redone firing is kept with status 'redone', a skipped slot as 'skipped'.
 - The schema version lives in PRAGMA user_version and only moves forward through MIGRATIONS;
   a file that is not a spinrig log, is damaged, or comes from a newer spinrig raises
@@ -25,7 +28,7 @@ from spinrig.host.base.errors import ShotLogError
 # PRAGMA application_id marks the file as ours ("SPIN"), so a foreign SQLite file is refused.
 APPLICATION_ID = 0x5350494E
 DB_FILENAME = "shots.sqlite3"
-SHOT_STATUSES = ("pending", "ok", "skipped", "redone")
+SHOT_STATUSES = ("firing", "pending", "ok", "skipped", "redone", "not_fired")
 SPIN_SOURCES = ("video", "motors", "setting")
 
 
@@ -164,7 +167,34 @@ def _v2_to_v3(db: sqlite3.Connection) -> None:
     )
 
 
-MIGRATIONS = (_create_v1, _v1_to_v2, _v2_to_v3)
+def _v3_to_v4(db: sqlite3.Connection) -> None:
+    """v4: the firing intent ('firing', committed before FIRE) and 'not_fired' in the status CHECK.
+
+    SQLite cannot alter a CHECK constraint: the shots table is rebuilt with the same columns."""
+    columns = [row[1] for row in db.execute("PRAGMA table_info(shots)")]
+    (create,) = db.execute("SELECT sql FROM sqlite_master WHERE type = 'table' AND name = 'shots'").fetchone()
+    old_check = "CHECK (status IN ('pending', 'ok', 'skipped', 'redone'))"
+    if old_check not in create:
+        raise ShotLogError("cannot migrate: the shots table has no v2 status constraint")
+    statuses = ", ".join(f"'{s}'" for s in SHOT_STATUSES)
+    create = create.replace(old_check, f"CHECK (status IN ({statuses}))", 1)
+    create = create.replace("CREATE TABLE shots", "CREATE TABLE shots_new", 1)
+    indexes = [r[0] for r in db.execute("SELECT sql FROM sqlite_master WHERE type = 'index' AND tbl_name = 'shots'")]
+    listed = ", ".join(columns)
+    _run_script(
+        db,
+        f"""
+        {create};
+        INSERT INTO shots_new ({listed}) SELECT {listed} FROM shots;
+        DROP TABLE shots;
+        ALTER TABLE shots_new RENAME TO shots;
+    """,
+    )
+    for index in filter(None, indexes):  # the table's own indexes, as they were
+        db.execute(index)
+
+
+MIGRATIONS = (_create_v1, _v1_to_v2, _v2_to_v3, _v3_to_v4)
 SCHEMA_VERSION = len(MIGRATIONS)
 
 
@@ -414,6 +444,17 @@ class ShotLog:
         return [ShotRecord(*r) for r in rows]
 
     # -- writes, one transaction each ------------------------------------------------------
+    def _cannot_write(self, exc: sqlite3.Error, consequence: str) -> ShotLogError:
+        """One line naming why a write failed (full, read-only, locked) and what it means."""
+        text = str(exc)
+        reason = {
+            "database or disk is full": "the disk is full",
+            "attempt to write a readonly database": "it is read-only",
+            "database is locked": "another process holds it locked",
+            "disk I/O error": "a disk I/O error (full or failing disk?)",
+        }.get(text, text)
+        return ShotLogError(f"cannot write the shot log {self.path}: {reason}: {consequence}")
+
     def _insert_shot(self, session: Session, slot: Slot, **values) -> int:
         values.setdefault("recorded_at", iso_utc())
         cols = ["session_id", "position", "setting_hz", "trial", *values]
@@ -423,6 +464,75 @@ class ShotLog:
                 (session.id, slot.position, slot.setting_hz, slot.trial, *values.values()),
             )
         return cur.lastrowid
+
+    def _update_firing(self, shot_id: int, **values) -> None:
+        """Move a 'firing' record on (its SHOT arrived, or the operator said what happened)."""
+        sets = ", ".join(f"{k} = ?" for k in values)
+        with self.transaction():
+            changed = self.db.execute(
+                f"UPDATE shots SET {sets} WHERE id = ? AND status = 'firing'", (*values.values(), shot_id)
+            ).rowcount
+        if changed != 1:
+            raise ShotLogError(f"shot record {shot_id} is not a firing in progress")
+
+    def record_intent(
+        self,
+        session: Session,
+        slot: Slot,
+        *,
+        target_hz: float,
+        motor_a_hz: float | None,
+        motor_b_hz: float | None,
+        predicted_m: float | None = None,
+    ) -> int:
+        """Commit the firing record BEFORE FIRE is sent: ShotLogError (nothing may be fired) if it
+        cannot be written."""
+        try:
+            return self._insert_shot(
+                session,
+                slot,
+                status="firing",
+                target_hz=target_hz,
+                motor_a_hz=motor_a_hz,
+                motor_b_hz=motor_b_hz,
+                predicted_m=predicted_m,
+            )
+        except sqlite3.Error as exc:
+            raise self._cannot_write(exc, "nothing was fired") from None
+
+    def record_shot(
+        self,
+        shot_id: int,
+        *,
+        motor_a_hz: float | None,
+        motor_b_hz: float | None,
+        valve_ms: int | None,
+        device_shot: int | None,
+        predicted_m: float | None,
+        valve_opened_at: str | None = None,
+        opened_a_hz: float | None = None,
+        opened_b_hz: float | None = None,
+    ) -> None:
+        """Complete a firing record with its SHOT event: the shot now waits for its measurement."""
+        speeds = {"motor_a_hz": motor_a_hz, "motor_b_hz": motor_b_hz, "predicted_m": predicted_m}
+        self._update_firing(
+            shot_id,
+            status="pending",
+            valve_ms=valve_ms,
+            device_shot=device_shot,
+            valve_opened_at=valve_opened_at,
+            opened_a_hz=opened_a_hz,
+            opened_b_hz=opened_b_hz,
+            **{k: v for k, v in speeds.items() if v is not None},  # else the intent's own speeds stay
+        )
+
+    def confirm_flown(self, shot_id: int, note: str = "") -> None:
+        """The operator says the ball of an unfinished firing flew: it waits for its measurement."""
+        self._update_firing(shot_id, status="pending", note=note)
+
+    def record_not_fired(self, shot_id: int, note: str) -> None:
+        """A firing record whose ball never left (refused, valve not opened): its slot reopens."""
+        self._update_firing(shot_id, status="not_fired", note=note, entered_at=iso_utc())
 
     def record_firing(
         self,
@@ -439,12 +549,12 @@ class ShotLog:
         opened_a_hz: float | None = None,
         opened_b_hz: float | None = None,
     ) -> int:
-        """Commit the SHOT event the moment it arrives; the measurement follows later."""
-        return self._insert_shot(
-            session,
-            slot,
-            status="pending",
-            target_hz=target_hz,
+        """A whole firing at once (intent, then its SHOT): for records made outside `session run`."""
+        shot_id = self.record_intent(
+            session, slot, target_hz=target_hz, motor_a_hz=motor_a_hz, motor_b_hz=motor_b_hz, predicted_m=predicted_m
+        )
+        self.record_shot(
+            shot_id,
             motor_a_hz=motor_a_hz,
             motor_b_hz=motor_b_hz,
             valve_ms=valve_ms,
@@ -454,6 +564,7 @@ class ShotLog:
             opened_a_hz=opened_a_hz,
             opened_b_hz=opened_b_hz,
         )
+        return shot_id
 
     def record_measurement(
         self,

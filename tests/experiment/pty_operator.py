@@ -15,10 +15,17 @@ ANSI = re.compile(rb"\x1b\[[0-9;?]*[A-Za-z]")
 class PtyOperator:
     """`rig ARGS` on a pty in its own session (process group); expect() output, send() keys."""
 
-    def __init__(self, *args, env=None, cols=120):
+    def __init__(self, *args, env=None, cols=120, file_size_limit=None):
+        """file_size_limit: RLIMIT_FSIZE of the process in bytes (a disk that is full for it)."""
         import fcntl
+        import resource
         import struct
         import termios
+
+        def in_child():
+            fcntl.ioctl(0, termios.TIOCSCTTY, 0)
+            if file_size_limit is not None:
+                resource.setrlimit(resource.RLIMIT_FSIZE, (file_size_limit, file_size_limit))
 
         self.master, slave = os.openpty()
         fcntl.ioctl(slave, termios.TIOCSWINSZ, struct.pack("HHHH", 40, cols, 0, 0))
@@ -32,7 +39,7 @@ class PtyOperator:
             env={**os.environ, **(env or {})},
             start_new_session=True,
             close_fds=True,
-            preexec_fn=lambda: fcntl.ioctl(0, termios.TIOCSCTTY, 0),
+            preexec_fn=in_child,
         )
         os.close(slave)
         self.screen = b""  # everything the process printed so far

@@ -355,3 +355,34 @@ def test_entries_in_another_notation_are_echoed_as_the_value_they_mean(campaign)
         op.close()
     assert logged.group(3) == "3.311" and logged.group(4) == "-10.00" and logged.group(5) == "video"
     assert "= 3.311" not in op.text.split("measured spin")[-1], "a plain number is not echoed"
+
+
+def test_a_firing_record_that_cannot_be_written_fires_nothing(xdg, firmware_elf, tmp_path):
+    """The log's disk is full for the run (RLIMIT_FSIZE): the firing record cannot be committed,
+    so FIRE never goes out, and the operator is told why in one line (exit 2)."""
+    from spinrig.host.emulator.harness import Emulator
+
+    with Emulator(firmware_elf, eeprom=tmp_path / "eeprom.bin", ppr=20, speed=1.0) as emu:
+        assert rig("--port", emu.port, "config", "set", "valve_pin", 8).exit_code == 0
+        rig_json("--json", "session", "new", "full", "--spins", "8", "--trials", "2")
+        # an open reader keeps the log's -wal and -shm files in place, so only new writes need room
+        reader = sqlite3.connect(default_db_path())
+        assert reader.execute("SELECT COUNT(*) FROM shots").fetchone() == (0,)
+        op = PtyOperator("--port", emu.port, "session", "run", "full", file_size_limit=16)
+        try:
+            op.expect(r"Enter = spin up")
+            op.send("\r")
+            op.expect(r"f or Enter = fire")
+            op.send("f")
+            op.expect(r"press y to fire")
+            op.send("y")
+            line = op.expect(r"rig: (cannot write the shot log .*)\r?\n").group(1)
+            assert op.wait() == 2
+        finally:
+            op.close()
+        print(line)
+        assert "nothing was fired" in line and ("full" in line or "I/O" in line), line
+        valve = emu.status()["gpio"]["8"]
+        assert valve["rises"] == 0, "FIRE went out without its record"
+    assert reader.execute("SELECT COUNT(*) FROM shots").fetchone() == (0,)
+    assert "Traceback" not in op.text and "internal error" not in op.text

@@ -7,6 +7,7 @@
 #define RIG_F_CPU 16000000u
 #define RIG_BOOT_SECTION_MIN 0x7000u /* the largest boot section (BOOTSZ = 00: 2048 words) */
 #define RIG_EEPROM_SIZE 1024u
+#define RIG_EEPROM_MAGIC "spinrig eeprom1\n" /* 16 bytes before the image in --eeprom files */
 
 /* ---- motor + L298N plant (see motor_plant.h for the maths) ----
  * No-load speed at full duty 25 Hz = 1500 rpm; motor B is 3 % weaker by default so the

@@ -10,7 +10,8 @@ The exit code each class means is not here: host/cli/exitcodes.py maps classes t
     ├── DeviceFault        the rig latched a fault or an emergency stop
     ├── DeviceError        the device refused or failed a request
     │   ├── NakError, DeviceTimeout, LinkError, ProtocolMismatch, UnsupportedRequest
-    ├── EmulatorError      the emulated rig failed or is not built (EmulatorNotBuilt)
+    ├── EmulatorError      the emulated rig failed or is not built (EmulatorNotBuilt), or refused
+    │                      a file it must not use (EmulatorRefused, also a BadInput)
     └── ShotLogError       the shot log or a session in it (NoShotLog, SessionExists)
 """
 
@@ -81,6 +82,11 @@ class EmulatorError(RigError, RuntimeError):
 
 class EmulatorNotBuilt(EmulatorError):
     """The harness binary or the firmware image has not been built yet."""
+
+
+class EmulatorRefused(BadInput, EmulatorError):
+    """A file given to the emulated rig that it must not use (an EEPROM file it would overwrite,
+    an image that is not AVR firmware): bad input."""
 
 
 class ShotLogError(RigError):

@@ -220,6 +220,7 @@ def emulator(options, ppr, eeprom, speed, elf, bootloader, factory, wiring):
     from spinrig.host.emulator.harness import (
         Emulator,
         EmulatorError,
+        EmulatorRefused,
         check_wiring,
         default_bootloader,
         default_eeprom_path,
@@ -244,6 +245,8 @@ def emulator(options, ppr, eeprom, speed, elf, bootloader, factory, wiring):
             bootloader=default_bootloader() if bootloader else None,
             wiring=faults,
         ).start()
+    except EmulatorRefused:
+        raise  # bad input (exit 2), not an unreachable rig
     except EmulatorError as exc:
         raise Unreachable(" ".join(str(exc).split())) from exc
     if blank and factory:

@@ -27,7 +27,7 @@ from typing import Any, Iterator
 
 import serial
 
-from spinrig.host.base.errors import EmulatorError, EmulatorNotBuilt
+from spinrig.host.base.errors import EmulatorError, EmulatorNotBuilt, EmulatorRefused
 
 ROOT = Path(__file__).resolve().parents[2]
 ELF_RELATIVE = Path(".pio/build/uno/firmware.elf")
@@ -60,6 +60,56 @@ WIRING_FAULTS = (
     "valve_unheard",
 )
 DEFAULT_PPR = 20  # the harness's encoders, and the firmware's enc_ppr default
+
+
+EEPROM_MAGIC = b"spinrig eeprom1\n"  # firmware/emulator/rig_defaults.h RIG_EEPROM_MAGIC
+EEPROM_SIZE = 1024
+ELF_MAGIC = b"\x7fELF"
+EM_AVR = 83  # e_machine of an AVR image
+
+
+def check_eeprom_file(path: Path) -> None:
+    """Refuse an EEPROM file the harness must not overwrite: a symbolic link, a folder, a missing
+    folder (none is created) or a file that is not an emulated EEPROM image. A missing file is a
+    new, blank chip."""
+    if path.is_symlink():
+        raise EmulatorRefused(f"EEPROM file {path} is a symbolic link (never replaced): give the file itself")
+    if path.is_dir():
+        raise EmulatorRefused(f"EEPROM file {path} is a folder: give a file in it, e.g. {path / 'eeprom.bin'}")
+    if not path.exists():
+        if not path.parent.is_dir():
+            raise EmulatorRefused(f"EEPROM file {path}: the folder {path.parent} does not exist (none is created)")
+        return
+    if not path.is_file():
+        raise EmulatorRefused(f"EEPROM file {path} is not a regular file")
+    with open(path, "rb") as handle:
+        head = handle.read(len(EEPROM_MAGIC))
+    if head != EEPROM_MAGIC or path.stat().st_size > len(EEPROM_MAGIC) + EEPROM_SIZE:
+        raise EmulatorRefused(
+            f"{path} is not an emulated EEPROM image (it was left untouched): choose another file for eeprom="
+        )
+
+
+def adopt_legacy_image(path: Path) -> None:
+    """A default-cache image from before the header (exactly 1 KiB, raw) gets the header."""
+    if not path.is_symlink() and path.is_file() and path.stat().st_size == EEPROM_SIZE:
+        image = path.read_bytes()
+        temporary = path.with_name(path.name + f".tmp.{os.getpid()}")
+        temporary.write_bytes(EEPROM_MAGIC + image)
+        os.replace(temporary, path)
+
+
+def check_avr_elf(path: Path) -> None:
+    """Refuse a firmware image that is not an AVR ELF file (one line, exit 2)."""
+    try:
+        with open(path, "rb") as handle:
+            head = handle.read(20)
+    except OSError as exc:
+        raise EmulatorRefused(f"firmware image {path}: {exc.strerror}") from None
+    machine = int.from_bytes(head[18:20], "little") if len(head) == 20 else None
+    if head[:4] != ELF_MAGIC or machine != EM_AVR:
+        kind = "an ELF file for another processor" if head[:4] == ELF_MAGIC else "not an ELF file"
+        raise EmulatorRefused(f"firmware image {path} is {kind}: give the rig firmware (.pio/build/uno/firmware.elf)")
 
 
 def repo_root() -> Path:
@@ -197,8 +247,12 @@ class Emulator:
             raise EmulatorNotBuilt(f"firmware image not built: run `make firmware` ({self.elf} is missing)")
         if self.bootloader is not None and not self.bootloader.is_file():
             raise EmulatorNotBuilt(f"bootloader not built: run `make emulator` ({self.bootloader} is missing)")
+        check_avr_elf(self.elf)
         if self.eeprom is not None:
-            self.eeprom.parent.mkdir(parents=True, exist_ok=True)
+            if self.eeprom.parent == default_eeprom_path().parent:  # the emulator's own cache folder
+                self.eeprom.parent.mkdir(parents=True, exist_ok=True)
+                adopt_legacy_image(self.eeprom)
+            check_eeprom_file(self.eeprom)
         self._proc = subprocess.Popen(
             self.command_line(),
             stdin=subprocess.PIPE,

@@ -3,6 +3,8 @@
 import pytest
 from emulator_support import MCUSR_EXTRF, MCUSR_PORF, MCUSR_WDRF, Probe
 
+from spinrig.host.emulator.harness import EEPROM_MAGIC
+
 pytestmark = pytest.mark.emulator
 
 CYCLE_S = 1 / 16e6
@@ -62,6 +64,8 @@ def test_eeprom_persists_across_runs(make_rig, tmp_path):
     probe.close()
     assert rig.stop() == 0
     data = image.read_bytes()
+    assert data.startswith(EEPROM_MAGIC)
+    data = data[len(EEPROM_MAGIC) :]
     assert len(data) == 1024 and data[0x10] == 0x5A and data.count(0xFF) == 1023
     rig = make_rig(eeprom=image)
     probe = Probe(rig.port)
@@ -80,7 +84,7 @@ def test_eeprom_is_written_back_at_every_reset(make_rig, tmp_path, how):
     else:
         assert probe.cmd("d") == "watchdog"
         assert probe.readline() == f"probe boot mcusr={MCUSR_WDRF:02x}"
-    assert image.read_bytes()[0x3FF] == 0x42  # on disk while the rig still runs
+    assert image.read_bytes()[len(EEPROM_MAGIC) + 0x3FF] == 0x42  # on disk while the rig still runs
     probe.close()
 
 

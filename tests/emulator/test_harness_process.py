@@ -6,7 +6,7 @@ import subprocess
 
 import pytest
 
-from spinrig.host.emulator.harness import EmulatorError
+from spinrig.host.emulator.harness import EEPROM_MAGIC, EmulatorError
 
 pytestmark = pytest.mark.emulator
 
@@ -63,7 +63,7 @@ def test_a_bootloader_must_be_intel_hex_inside_the_boot_section(harness, probe_e
 
 def test_oversized_eeprom_file_is_refused(harness, probe_elf, tmp_path):
     image = tmp_path / "ee.bin"
-    image.write_bytes(b"\0" * 1025)
+    image.write_bytes(EEPROM_MAGIC + b"\0" * 1025)
     result = run_harness(harness, "--elf", probe_elf, "--eeprom", image)
     assert result.returncode == 2
     assert "larger than the 1024 bytes" in result.stderr.decode()
@@ -155,4 +155,6 @@ def test_signal_saves_eeprom_and_exits_0(harness, probe_elf, tmp_path, sig):
             proc.kill()
             proc.wait()
     data = image.read_bytes()
+    assert data.startswith(EEPROM_MAGIC)
+    data = data[len(EEPROM_MAGIC) :]
     assert len(data) == 1024 and data[16:19] == b"\xc0\xff\xee" and data[:16] == b"\xff" * 16

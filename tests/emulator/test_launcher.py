@@ -170,7 +170,8 @@ def test_emu_url_opens_a_port_that_owns_its_emulator(emu_url, tmp_path):
     finally:
         port.close()
     assert not emu.running and emu.returncode == 0 and port.emulator is None
-    assert (tmp_path / "cache" / "spinrig" / "emu-eeprom.bin").stat().st_size == 1024
+    image = (tmp_path / "cache" / "spinrig" / "emu-eeprom.bin").read_bytes()
+    assert image.startswith(launcher.EEPROM_MAGIC) and len(image) == len(launcher.EEPROM_MAGIC) + 1024
 
 
 def test_emu_url_default_eeprom_persists_between_ports(emu_url):
@@ -191,7 +192,7 @@ def test_emu_url_options_reach_the_emulator(emu_url, tmp_path):
         assert status["motors"]["b"]["params"]["tau_s"] == 0.6
     finally:
         port.close()
-    assert image.stat().st_size == 1024
+    assert image.stat().st_size == len(launcher.EEPROM_MAGIC) + 1024
 
 
 def test_emu_url_default_eeprom_is_per_encoder_fitting():

@@ -142,23 +142,46 @@ def stop(options, emergency):
 
     With --emergency the firmware's E-stop byte cuts both motors at once and latches ESTOP:
     nothing moves again until `rig clear`. (In the `rig spin` console the key e does the same.)
+    The byte goes out before any handshake; when another `rig` holds the port, that process
+    is asked to send it at once (its lock file names it) and the port is left to it.
 
     \b
     Examples:
       rig stop
       rig stop --emergency
     """
+    if emergency:
+        _emergency(options)
+        return
     with options.connect() as rig:
-        if emergency:
-            state = _emergency_stop(rig)
-        else:
-            state = rig.stop()
+        state = rig.stop()
     if options.json:
         emit_json({"state": state})
-    elif emergency:
-        click.echo("emergency stop latched: motors off; `rig clear` releases it")
     else:
         click.echo(f"motors stopped: {state}")
+
+
+def _emergency(options):
+    """The E-stop through the process holding the port if there is one, else on the port itself."""
+    import time
+
+    from spinrig.host.device.holder import ask_holder_to_estop, shareable
+
+    url = portlib.resolve(options.port)
+    requested_at = time.time()
+    holder = ask_holder_to_estop(url) if shareable(url) else None
+    if holder is not None:
+        if options.json:
+            emit_json({"state": "ESTOP", "sent_by_pid": holder, "requested_at": requested_at})
+        else:
+            click.echo(f"emergency stop sent by pid {holder}, which holds {url}: `rig clear` releases it")
+        return
+    with options.connect(estop_first=True) as rig:
+        state = _emergency_stop(rig)
+    if options.json:
+        emit_json({"state": state, "sent_by_pid": None, "requested_at": requested_at})
+    else:
+        click.echo("emergency stop latched: motors off; `rig clear` releases it")
 
 
 def _emergency_stop(rig):
@@ -190,11 +213,14 @@ def clear(options):
 
     with options.connect() as rig:
         cleared = rig.clear()
+        now = rig.status()  # CLEAR's `was` says only whether something was latched
     if options.json:
-        emit_json({"was": cleared.was, "faults": list(cleared.faults)})
+        emit_json({"was": cleared.was, "faults": list(cleared.faults), "state": now.state})
     elif cleared.was == "FAULT":
-        click.echo(f"cleared FAULT: {describe_faults(cleared.faults) or 'no fault bits'}; the rig is IDLE")
+        click.echo(f"cleared FAULT: {describe_faults(cleared.faults) or 'no fault bits'}; the rig is {now.state}")
     elif cleared.was == "ESTOP":
-        click.echo("cleared the emergency stop; the rig is IDLE")
+        click.echo(f"cleared the emergency stop; the rig is {now.state}")
     else:
-        click.echo(f"nothing was latched ({cleared.was})")
+        a, b = now.measured_hz
+        moving = f", motors at A {a:+.2f} Hz, B {b:+.2f} Hz" if now.state not in ("IDLE", "BOOT") else ""
+        click.echo(f"nothing was latched: the rig is {now.state}{moving}")

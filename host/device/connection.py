@@ -5,6 +5,9 @@ block — normal return, `q`, Ctrl-C, SIGTERM/SIGHUP (turned into the same unwin
 exception — sends STOP if this process commanded motion and the port still works. When the
 port is gone (cable pulled, emulator killed) STOP cannot be sent; the firmware's host lease
 (lease_ms) then stops the motors because the keepalive stopped with us.
+
+While it holds a device port, a lock file names this process and `rig stop --emergency` from
+another terminal reaches it there (host.device.holder): the E-stop byte then goes out at once.
 """
 
 import errno
@@ -106,8 +109,17 @@ class RigConnection:
     """
 
     def __init__(
-        self, port=None, *, baud=115200, verbose=0, hello_timeout_s=HELLO_TIMEOUT_S, keepalive=True, frame_listener=None
+        self,
+        port=None,
+        *,
+        baud=115200,
+        verbose=0,
+        hello_timeout_s=HELLO_TIMEOUT_S,
+        keepalive=True,
+        frame_listener=None,
+        estop_first=False,
     ):
+        """estop_first: the E-stop byte goes out the moment the port is open, before any handshake."""
         self.requested_port = port
         self.baud = baud
         self.verbose = verbose
@@ -121,6 +133,8 @@ class RigConnection:
         self.events = None
         self.hello = None
         self.motors_after = None  # how close() left them: errors.MOTORS_* or None
+        self.estop_first = estop_first
+        self.holder = None
         self._signals = SignalGuard()
 
     # ---------------------------------------------------------------- lifetime
@@ -130,6 +144,11 @@ class RigConnection:
         try:
             self.url = ports.resolve(self.requested_port)
             self.serial = open_serial(self.url, self.baud)
+            if self.estop_first:
+                from spinrig.protocol import ESTOP
+
+                self.serial.write(ESTOP)
+                self.serial.flush()
             self.tap = PortTap(self.serial)
             if self.verbose:
                 self.tap.add_listener(stderr_frame_printer())
@@ -137,7 +156,9 @@ class RigConnection:
                 self.tap.add_listener(self.frame_listener)
             self._client = Client(self.tap)
             self.events = EventFeed(self._client)
+            self._hold()
             self.hello = self._connect()
+            self._restore_left_behind()
             if self.keepalive:
                 self._client.start_keepalive()
         except BaseException:
@@ -165,6 +186,42 @@ class RigConnection:
             print(f"rig: warning: {warning.message}", file=sys.stderr, flush=True)
         return hello
 
+    def _hold(self):
+        """Name this process in the port's lock file, reachable there by `rig stop --emergency`."""
+        from spinrig.host.device.holder import PortHolder, shareable
+
+        if shareable(self.url):
+            try:
+                self.holder = PortHolder(self.url, self._client.estop).start()
+            except OSError as exc:  # no runtime dir: the E-stop from elsewhere then needs the port
+                print(f"rig: warning: cannot name this process as the port's holder ({exc})", file=sys.stderr)
+
+    def _restore_left_behind(self):
+        """Put back the running config a `rig` killed on this port had changed for a while."""
+        left = dict(self.holder.inherited) if self.holder is not None else {}
+        if "tel_ms" in left:
+            self._client.tel_rate(int(left["tel_ms"]) / 1000.0)
+            print(
+                f"rig: restored tel_ms = {left['tel_ms']} (a `rig` that ended without cleaning up had changed it)",
+                file=sys.stderr,
+                flush=True,
+            )
+            self.holder.forget_restore("tel_ms")
+
+    def set_tel_rate_for_a_while(self, period_s):
+        """Change the telemetry rate until restore_tel_rate(); a kill -9 meanwhile is undone by
+        the next `rig` on this port. Returns the tel_ms in force before."""
+        before = self._client.config_get("tel_ms")
+        if self.holder is not None:
+            self.holder.must_restore("tel_ms", before)
+        self._client.tel_rate(period_s)
+        return before
+
+    def restore_tel_rate(self, tel_ms):
+        self._client.tel_rate(tel_ms / 1000.0)
+        if self.holder is not None:
+            self.holder.forget_restore("tel_ms")
+
     def close(self):
         """Stop the motors if we moved them and the link still works; then release everything.
 
@@ -176,6 +233,9 @@ class RigConnection:
                 if self._client is not None:
                     self.motors_after = self._client.motion.release(self._client, STOP_TIMEOUT_S)
             finally:
+                if self.holder is not None:
+                    self.holder.stop()
+                    self.holder = None
                 for part in (self._client, self.serial):
                     if part is not None:
                         try:

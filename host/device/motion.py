@@ -24,6 +24,7 @@ class MotionTracker:
     def __init__(self):
         self._lock = threading.Lock()
         self.owed = False
+        self.stopped = False  # a STOP of ours ended motion we had commanded
 
     def sent(self, request: str):
         if request in MOTION_REQUESTS:
@@ -33,13 +34,16 @@ class MotionTracker:
     def acknowledged(self, request: str):
         if request == "STOP":
             with self._lock:
+                self.stopped = self.stopped or self.owed
                 self.owed = False
 
     def release(self, client, timeout=STOP_TIMEOUT_S):
         """STOP if motion is owed; what became of the motors: MOTORS_STOPPED (STOP acknowledged),
-        MOTORS_LEASE (they may run until the firmware's lease stops them), None (nothing moved)."""
+        MOTORS_LEASE (they may run until the firmware's lease stops them), None (nothing moved).
+        Motion this process stopped itself before counts as MOTORS_STOPPED (an interrupt after
+        `rig tune`'s own STOP says so)."""
         if not self.owed:
-            return None
+            return MOTORS_STOPPED if self.stopped else None
         if client.link_error is not None:
             return MOTORS_LEASE
         try:

@@ -31,11 +31,13 @@ ANSI = __import__("re").compile(r"\x1b\[[0-9;?]*[A-Za-z]")
 
 
 def rig_environment(cache_dir):
-    """The environment of a `rig` child process: no RIG_* from outside, emu:// EEPROM in cache_dir."""
+    """The environment of a `rig` child process: no RIG_* from outside, emu:// EEPROM in cache_dir,
+    the port holders' lock files in a runtime dir of its own."""
     import os
 
     env = {k: v for k, v in os.environ.items() if not k.startswith("RIG_")}
     env["XDG_CACHE_HOME"] = str(cache_dir)
+    env["XDG_RUNTIME_DIR"] = str(Path(cache_dir) / "runtime")
     return env
 
 
@@ -140,3 +142,31 @@ class PtyRig:
             os.close(self.fd)
         except OSError:
             pass
+
+
+def motor_duties(emu):
+    motors = emu.status()["motors"]
+    return motors["a"]["duty"], motors["b"]["duty"]
+
+
+def spawn_rig(tmp_path, *args):
+    """`rig ARGS` as a child process with pipes (no terminal), as a script would run it."""
+    import subprocess
+
+    return subprocess.Popen(
+        rig_command(*args),
+        env=rig_environment(tmp_path),
+        stdin=subprocess.DEVNULL,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
+
+
+def held_spin(emu, tmp_path, hz):
+    """`rig --json spin HZ --until-ready --hold 60` on `emu`, returned once it reported READY."""
+    import json
+
+    proc = spawn_rig(tmp_path, "--json", "--port", emu.port, "spin", hz, "--until-ready", "--hold", "60")
+    assert json.loads(proc.stdout.readline())["ready"] is True
+    return proc

@@ -8,7 +8,7 @@ import subprocess
 import time
 
 import pytest
-from host_support import PtyRig, rig_command, rig_environment
+from host_support import PtyRig, held_spin, motor_duties, rig_command, rig_environment, spawn_rig
 
 import spinrig.host.cli.exitcodes as errors
 from spinrig import sim
@@ -25,11 +25,6 @@ READY_KEYS = {
     "open_loop",
     "verified",
 }
-
-
-def motor_duties(emu):
-    motors = emu.status()["motors"]
-    return motors["a"]["duty"], motors["b"]["duty"]
 
 
 def wait_for_motion(emu, timeout=20.0):
@@ -134,25 +129,6 @@ def test_interrupt_during_spin_up_stops_the_motors_at_once(emulated_rig, tmp_pat
     assert err.strip().splitlines()[-1].endswith("motors stopped")
     emu.wait_sim(0.3)  # a STOP ramps down in ~0.1 s; the lease would take 1 s
     assert motor_duties(emu) == (0, 0)
-
-
-def spawn_rig(tmp_path, *args):
-    """`rig ARGS` as a child process with pipes (no terminal), as a script would run it."""
-    return subprocess.Popen(
-        rig_command(*args),
-        env=rig_environment(tmp_path),
-        stdin=subprocess.DEVNULL,
-        stdout=subprocess.PIPE,
-        stderr=subprocess.PIPE,
-        text=True,
-    )
-
-
-def held_spin(emu, tmp_path, hz):
-    """`rig --json spin HZ --until-ready --hold 60` on `emu`, returned once it reported READY."""
-    proc = spawn_rig(tmp_path, "--json", "--port", emu.port, "spin", hz, "--until-ready", "--hold", "60")
-    assert json.loads(proc.stdout.readline())["ready"] is True
-    return proc
 
 
 def test_cable_pull_exits_4_and_the_firmware_lease_stops_the_motors(emulated_rig, tmp_path):

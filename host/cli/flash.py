@@ -13,7 +13,7 @@ import spinrig.host.device.ports as portlib
 from spinrig.host.base.errors import BadInput, Unreachable
 from spinrig.host.cli.main import json_option, pass_options
 from spinrig.host.cli.output import emit_json
-from spinrig.host.cli.params import PORT
+from spinrig.host.cli.params import PORT, FiniteRange
 
 UPLOAD_ENV = "uno"
 FAILURE_TAIL_LINES = 3
@@ -166,7 +166,7 @@ def flash(options, flash_port, project_dir):
 )
 @click.option(
     "--speed",
-    type=click.FloatRange(0, 1000),
+    type=FiniteRange(0, 1000),
     default=1.0,
     show_default=True,
     help="Simulated time per real second; 0 = as fast as possible.",

@@ -76,6 +76,18 @@ class BaudType(click.ParamType):
         return baud
 
 
+class FiniteRange(click.FloatRange):
+    """click's FloatRange that also refuses nan and inf (which compare as inside any range)."""
+
+    def convert(self, value, param, ctx):
+        import math
+
+        number = super().convert(value, param, ctx)
+        if not math.isfinite(number):
+            self.fail(f"{value!r} is not a finite number", param, ctx)
+        return number
+
+
 class Seconds(click.ParamType):
     """A duration in seconds within [minimum, maximum]; accepts a unit suffix `s` or `ms`."""
 
@@ -98,7 +110,8 @@ class Seconds(click.ParamType):
 
 
 class DutyList(click.ParamType):
-    """Comma-separated duty levels in permille of full drive, each within (0, 1000]."""
+    """Comma-separated duty levels in permille of full drive, each within (0, 1000], rising
+    (the fit uses the rising steps between levels), each once."""
 
     name = "PERMILLE,..."
 
@@ -111,7 +124,12 @@ class DutyList(click.ParamType):
             self.fail(f"{value!r}: give integers in permille, e.g. 200,350,500,650", param, ctx)
         if len(levels) < 2 or any(not 0 < level <= 1000 for level in levels):
             self.fail(f"{value!r}: give at least two levels between 1 and 1000 permille", param, ctx)
-        return sorted(set(levels))
+        if len(set(levels)) != len(levels):
+            self.fail(f"{value!r} lists a level twice: give each level once, e.g. 200,350,500", param, ctx)
+        if levels != sorted(levels):
+            rising = ",".join(map(str, sorted(levels)))
+            self.fail(f"{value!r}: give the levels rising (the fit uses the rising steps), e.g. {rising}", param, ctx)
+        return levels
 
 
 PORT = PortType()

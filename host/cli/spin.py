@@ -5,7 +5,7 @@ import time
 import click
 
 import spinrig.host.experiment.forecast as fc
-from spinrig.host.base.errors import BadInput, NotReadyInTime
+from spinrig.host.base.errors import BadInput, DeviceFault, NotReadyInTime
 from spinrig.host.cli.main import json_option, pass_options
 from spinrig.host.cli.output import Progress, emit_json, wrap
 from spinrig.host.cli.params import Seconds, SignedArgsCommand
@@ -100,7 +100,13 @@ class SpinRun:
         while (remaining := deadline - time.monotonic()) > 0:
             self.rig.check_link()
             status = self.rig.events.next_reading(status, timeout=min(0.2, remaining))
-            problem = latched_problem(status) or stopped_by_itself(status, self.rig.events.last_reason)
+            reason = self.rig.events.last_reason
+            problem = latched_problem(status) or stopped_by_itself(status, reason)
+            if problem is None and status.state in ("IDLE", "BOOT"):  # nothing of ours stops it while holding
+                problem = DeviceFault(
+                    f"the motors stopped while holding ({status.state}, {reason or 'no reason seen'}): "
+                    "another host stopped or cleared the rig? see `rig status`"
+                )
             if problem:
                 raise problem
             a, b = status.measured_hz

@@ -7,7 +7,7 @@ import click
 
 import spinrig.host.device.tuning as tuning
 from spinrig.host.base.errors import BadInput, DeviceFault
-from spinrig.host.base.units import mhz_to_hz, ms_to_s
+from spinrig.host.base.units import mhz_to_hz
 from spinrig.host.cli.main import json_option, pass_options
 from spinrig.host.cli.output import Progress, emit_json, table
 from spinrig.host.cli.params import DutyList, Seconds
@@ -225,6 +225,19 @@ def result_table(result, current):
     )
 
 
+def _confirm(question):
+    """y/N from stdin; the end of input is a "no" said as such (Ctrl-C still interrupts)."""
+    import sys
+
+    click.echo(f"{question} [y/N]: ", nl=False, err=True)
+    answer = sys.stdin.readline()
+    if not answer:
+        click.echo("", err=True)
+        click.echo("no answer (end of input): nothing written; --yes writes without asking", err=True)
+        return False
+    return answer.strip().lower() in ("y", "yes")
+
+
 @click.command()
 @click.option(
     "--levels",
@@ -282,17 +295,16 @@ def tune(options, levels, settle, closed_loop_tau, yes, no_save):
         problem = latched_problem(rig.status())
         if problem:
             raise problem
-        tel_ms = rig.config_get("tel_ms")
         current = rig.config_list()
         weight_pm = current.get("sp_weight_pm", 1000)  # a firmware without setpoint weighting: b = 1
-        rig.tel_rate(TUNE_TEL_S)
+        tel_ms = rig.set_tel_rate_for_a_while(TUNE_TEL_S)
         try:
             tuner = Tuner(rig, levels, settle, progress)
             runs = [tuner.run_direction(name, sign) for name, sign in DIRECTIONS]
         finally:
             if rig.link_alive():
                 rig.stop()
-                rig.tel_rate(ms_to_s(tel_ms))
+                rig.restore_tel_rate(tel_ms)
         wait_motors_off(rig)
         progress.done()
         try:
@@ -309,9 +321,7 @@ def tune(options, levels, settle, closed_loop_tau, yes, no_save):
             )
         write = yes or (
             not options.json
-            and click.confirm(
-                f"write these {len(values)} values to the rig{'' if no_save else ' and save them'}?", err=True
-            )
+            and _confirm(f"write these {len(values)} values to the rig{'' if no_save else ' and save them'}?")
         )
         if write:
             for name, value in values.items():

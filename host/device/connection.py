@@ -19,6 +19,7 @@ import warnings
 
 import spinrig.host.base.errors as errors
 import spinrig.host.device.ports as ports
+from spinrig.host.base.units import ms_to_s
 from spinrig.host.device.client import Client, ProtocolVersionWarning
 from spinrig.host.device.events import EventFeed
 from spinrig.host.device.motion import STOP_TIMEOUT_S
@@ -200,7 +201,7 @@ class RigConnection:
         """Put back the running config a `rig` killed on this port had changed for a while."""
         left = dict(self.holder.inherited) if self.holder is not None else {}
         if "tel_ms" in left:
-            self._client.tel_rate(int(left["tel_ms"]) / 1000.0)
+            self._client.tel_rate(ms_to_s(int(left["tel_ms"])))
             print(
                 f"rig: restored tel_ms = {left['tel_ms']} (a `rig` that ended without cleaning up had changed it)",
                 file=sys.stderr,
@@ -218,7 +219,7 @@ class RigConnection:
         return before
 
     def restore_tel_rate(self, tel_ms):
-        self._client.tel_rate(tel_ms / 1000.0)
+        self._client.tel_rate(ms_to_s(tel_ms))
         if self.holder is not None:
             self.holder.forget_restore("tel_ms")
 

@@ -73,6 +73,10 @@ def stopped_by_itself(reading, reason):
         return Unreachable("the rig stopped the motors: its host lease expired (link too slow or lost?)")
     if reason == "BOOT":
         return Unreachable("the rig reset while spinning (power dip or watchdog?): see `rig status`")
+    if reason == "CLEARED":  # this host never clears while it spins: another one E-stopped and cleared
+        return DeviceFault(
+            "the rig was stopped meanwhile (an emergency stop or fault, cleared by another host): see `rig status`"
+        )
     return None
 
 

@@ -1,12 +1,18 @@
 """The rig against a faulty environment: files emu:// must not overwrite, a second host's E-stop,
 tune's edges, states said as they are (the real firmware in the emulated rig where a device is)."""
 
+import json
+import os
+import signal
 import subprocess
 import sys
+import time
 
 import pytest
+from host_support import held_spin, motor_duties, rig_command, rig_environment, spawn_rig
 
 from spinrig.host.emulator.harness import EEPROM_MAGIC
+from spinrig.protocol import ESTOP_BYTE
 
 pytestmark = pytest.mark.emulator
 
@@ -74,3 +80,191 @@ def test_rig_emulator_refuses_an_image_that_is_not_avr_firmware(rig, tmp_path):
     assert not (tmp_path / "ee.bin").exists()
     line = one_line(rig("emulator", "--elf", sys.executable, "--eeprom", tmp_path / "ee.bin"), 2)
     assert "ELF file for another processor" in line
+
+
+# ---------------------------------------------------------------- the E-stop from anywhere
+
+
+def sim_time_of(wall, pings):
+    """The emulator time at wall-clock `wall`, from (wall, sim) pairs taken around it."""
+    (w0, s0), (w1, s1) = pings
+    return s0 + (wall - w0) * (s1 - s0) / (w1 - w0)
+
+
+def first_zero_duty(events, after):
+    """The emulator time by which both motors' duties were 0 (trace `duty` events after `after`)."""
+    zero = {}
+    for event in sorted((e for e in events if e.get("ev") == "duty" and e["t"] >= after), key=lambda e: e["t"]):
+        if event["duty"] == 0:
+            zero.setdefault(event["motor"], event["t"])
+    assert set(zero) == {"a", "b"}, events[-5:]
+    return max(zero.values())
+
+
+def estop_byte_arrival(events):
+    for event in sorted((e for e in events if e.get("ev") == "rx"), key=lambda e: e["t"]):
+        if ESTOP_BYTE in bytes.fromhex(event["hex"]):
+            return event["t"]
+    raise AssertionError("the E-stop byte never reached the AVR")
+
+
+def test_emergency_stop_from_another_process_reaches_the_rig_that_holds_the_port(emulated_rig, tmp_path):
+    emu = emulated_rig(trace=True)
+    holder = held_spin(emu, tmp_path, 10)
+    try:
+        emu.drain_events()
+        pings = [(time.time(), emu.ping())]
+        stop = subprocess.run(
+            rig_command("--json", "--port", emu.port, "stop", "--emergency"),
+            env=rig_environment(tmp_path),
+            capture_output=True,
+            text=True,
+            timeout=30,
+        )
+        pings.append((time.time(), emu.ping()))
+        events = emu.drain_events()
+        _, err = holder.communicate(timeout=20)
+    finally:
+        holder.kill()
+    assert stop.returncode == 0, stop.stderr
+    reply = json.loads(stop.stdout)
+    assert reply["state"] == "ESTOP" and reply["sent_by_pid"] == holder.pid
+    requested = sim_time_of(reply["requested_at"], pings)
+    stopped = first_zero_duty(events, after=pings[0][1])
+    arrived = estop_byte_arrival(events)
+    print(
+        f"E-stop from another process: both duties 0 {1000 * (stopped - requested):.1f} ms (emulator time) after "
+        f"`rig stop --emergency` asked; the byte reached the AVR {1000 * (arrived - requested):.1f} ms after"
+    )
+    assert requested <= arrived <= stopped
+    assert stopped - requested < 0.050
+    assert holder.returncode == 5 and "emergency stop latched" in err
+    assert motor_duties(emu) == (0, 0)
+    status = subprocess.run(
+        rig_command("--json", "--port", emu.port, "status"), env=rig_environment(tmp_path), capture_output=True
+    )
+    assert status.returncode == 5 and json.loads(status.stdout)["state"] == "ESTOP"
+
+
+def test_emergency_stop_on_a_free_port_sends_the_byte_before_any_handshake(rig, emulated_rig, tmp_path):
+    emu = emulated_rig(trace=True)
+    holder = held_spin(emu, tmp_path, 8)
+    holder.kill()  # kill -9: its lock file names a process that no longer answers
+    holder.wait()
+    emu.drain_events()
+    stop = subprocess.run(
+        rig_command("--json", "--port", emu.port, "stop", "--emergency"),
+        env=rig_environment(tmp_path),
+        capture_output=True,
+        text=True,
+        timeout=30,
+    )
+    assert stop.returncode == 0, stop.stderr
+    assert json.loads(stop.stdout) == {**json.loads(stop.stdout), "state": "ESTOP", "sent_by_pid": None}
+    first = min((e for e in emu.drain_events() if e.get("ev") == "rx"), key=lambda e: e["t"])
+    assert bytes.fromhex(first["hex"])[0] == ESTOP_BYTE, "something went out before the E-stop byte"
+    assert motor_duties(emu) == (0, 0)
+
+
+# ---------------------------------------------------------------- device-side smalls
+
+
+@pytest.mark.parametrize("levels", ["500,300", "100,100"])
+def test_tune_refuses_bad_levels_before_driving_the_motors(rig, emulated_rig, levels):
+    emu = emulated_rig()
+    line = one_line(rig("--port", emu.port, "tune", "--levels", levels), 2)
+    assert "--levels" in line and ("rising" in line or "twice" in line)
+    motors = emu.status()["motors"]
+    assert motors["a"]["pulses"] == motors["b"]["pulses"] == 0, "the motors were driven"
+
+
+def test_tune_end_of_input_at_its_question_writes_nothing_and_is_no_interrupt(rig, emulated_rig):
+    emu = emulated_rig()
+    before = rig("--json", "--port", emu.port, "config", "get", "kp").stdout
+    result = rig("--port", emu.port, "tune", "--levels", "250,450", "--settle", "0.6", input="")
+    assert result.exit_code == 0, result.stderr
+    assert "no answer (end of input): nothing written" in result.stderr and "interrupted" not in result.stderr
+    assert rig("--json", "--port", emu.port, "config", "get", "kp").stdout == before
+
+
+def wait_for_tune_motion(emu, timeout=30.0):
+    deadline = time.monotonic() + timeout
+    while abs(emu.status()["motors"]["a"]["duty"]) < 0.1:
+        assert time.monotonic() < deadline, "tune never drove the motors"
+        time.sleep(0.05)
+
+
+def test_ctrl_c_in_tune_says_the_motors_were_stopped(emulated_rig, tmp_path):
+    emu = emulated_rig()
+    proc = spawn_rig(tmp_path, "--port", emu.port, "tune", "--levels", "250,450")
+    try:
+        wait_for_tune_motion(emu)
+        proc.send_signal(signal.SIGINT)
+        _, err = proc.communicate(timeout=20)
+    finally:
+        proc.kill()
+    assert proc.returncode == 130
+    assert err.strip().splitlines()[-1] == "rig: interrupted: motors stopped"
+    emu.wait_sim(0.3)
+    assert motor_duties(emu) == (0, 0)
+
+
+def test_kill_9_during_tune_leaves_the_telemetry_rate_to_be_restored_by_the_next_rig(rig, emulated_rig, tmp_path):
+    emu = emulated_rig()
+    env = rig_environment(tmp_path)
+    get = rig_command("--json", "--port", emu.port, "config", "get", "tel_ms")
+    before = json.loads(subprocess.run(get, env=env, capture_output=True, text=True, check=True).stdout)
+    proc = spawn_rig(tmp_path, "--port", emu.port, "tune", "--levels", "250,450")
+    try:
+        wait_for_tune_motion(emu)
+        proc.kill()
+        proc.wait()
+    finally:
+        proc.kill()
+    after = subprocess.run(get, env=env, capture_output=True, text=True)
+    assert after.returncode == 0, after.stderr
+    assert json.loads(after.stdout) == before, "tune's telemetry rate stayed in the running config"
+    assert "restored tel_ms" in after.stderr
+
+
+def test_hold_notices_another_host_e_stopped_and_cleared_the_rig(emulated_rig, tmp_path):
+    from spinrig.protocol import encode, request
+
+    emu = emulated_rig()
+    proc = held_spin(emu, tmp_path, 10)
+    try:
+        line = os.open(emu.port, os.O_WRONLY | os.O_NOCTTY)  # another host that only writes
+        try:
+            os.write(line, bytes([ESTOP_BYTE]))
+            emu.wait_sim(0.02)
+            os.write(line, encode(request("CLEAR", 200)))
+        finally:
+            os.close(line)
+        _, err = proc.communicate(timeout=20)
+    finally:
+        proc.kill()
+    assert proc.returncode == 5, err
+    assert "stopped meanwhile" in err or "emergency stop latched" in err or "another host" in err
+
+
+def test_clear_says_the_real_state_of_a_spinning_rig(rig, emulated_rig):
+    import serial
+
+    from spinrig.host.device.client import Client
+
+    emu = emulated_rig()
+    assert rig("--port", emu.port, "config", "set", "lease_ms", 10000).exit_code == 0
+    with serial.Serial(emu.port, 115200, timeout=0.05) as port, Client(port) as client:
+        client.connect()
+        client.spin(8)
+        deadline = time.monotonic() + 10
+        while client.status().state != "READY":
+            assert time.monotonic() < deadline
+            time.sleep(0.05)
+    result = rig("--port", emu.port, "clear")
+    assert result.exit_code == 0, result.stderr
+    assert result.stdout.startswith("nothing was latched: the rig is READY, motors at A +8.")
+
+
+def test_emulator_speed_nan_is_bad_input(rig):
+    assert "finite" in one_line(rig("emulator", "--speed", "nan"), 2)

@@ -82,7 +82,9 @@ def test_ctrl_c_says_motors_stopped_only_when_a_stop_was_sent(peer):
     assert _interrupted(peer, lambda rig: rig.spin(5)) == ("interrupted: motors stopped", exitcodes.INTERRUPTED)
     assert peer.received()[-1].name == "STOP"
     assert _interrupted(peer, lambda rig: rig.status()) == ("interrupted", exitcodes.INTERRUPTED)
-    assert _interrupted(peer, lambda rig: (rig.spin(5), rig.stop())) == ("interrupted", exitcodes.INTERRUPTED)
+    # stopped by this process before the interrupt (as `rig tune` does in its cleanup): it says so
+    stopped_first = _interrupted(peer, lambda rig: (rig.spin(5), rig.stop()))
+    assert stopped_first == ("interrupted: motors stopped", exitcodes.INTERRUPTED)
 
 
 def test_ctrl_c_when_stop_gets_no_reply_leaves_it_to_the_lease(peer):

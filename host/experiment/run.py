@@ -363,10 +363,14 @@ class CampaignRun:
             self.rig.stop()
 
     # -- results -------------------------------------------------------------------------
+    def _resume_header(self, prog, slot: Slot, record) -> str:
+        """The slot's header for a record left by an earlier run; returns its UTC time of day."""
+        self._header(prog, slot)
+        return (record.recorded_at or "")[11:19]
+
     def _resume_firing(self, prog, slot: Slot, firing):
         """A run ended between the confirmation and the SHOT event: only the operator knows."""
-        self._header(prog, slot)
-        when = (firing.recorded_at or "")[11:19]
+        when = self._resume_header(prog, slot, firing)
         self.screen.say(
             f"shot record {firing.id}: this slot was being fired at {when} UTC when the run ended, "
             "before the rig reported the shot"
@@ -385,8 +389,7 @@ class CampaignRun:
         self._measure(slot, firing.id)
 
     def _resume_pending(self, prog, slot: Slot, pending):
-        self._header(prog, slot)
-        when = (pending.recorded_at or "")[11:19]
+        when = self._resume_header(prog, slot, pending)
         self.screen.say(
             f"this shot was fired at {when} UTC (shot record {pending.id}) but its result was not "
             "entered: enter it now, r = fire it again, s = skip"

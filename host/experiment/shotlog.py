@@ -534,36 +534,12 @@ class ShotLog:
         """A firing record whose ball never left (refused, valve not opened): its slot reopens."""
         self._update_firing(shot_id, status="not_fired", note=note, entered_at=iso_utc())
 
-    def record_firing(
-        self,
-        session: Session,
-        slot: Slot,
-        *,
-        target_hz: float,
-        motor_a_hz: float | None,
-        motor_b_hz: float | None,
-        valve_ms: int | None,
-        device_shot: int | None,
-        predicted_m: float | None,
-        valve_opened_at: str | None = None,
-        opened_a_hz: float | None = None,
-        opened_b_hz: float | None = None,
-    ) -> int:
-        """A whole firing at once (intent, then its SHOT): for records made outside `session run`."""
-        shot_id = self.record_intent(
-            session, slot, target_hz=target_hz, motor_a_hz=motor_a_hz, motor_b_hz=motor_b_hz, predicted_m=predicted_m
-        )
-        self.record_shot(
-            shot_id,
-            motor_a_hz=motor_a_hz,
-            motor_b_hz=motor_b_hz,
-            valve_ms=valve_ms,
-            device_shot=device_shot,
-            predicted_m=predicted_m,
-            valve_opened_at=valve_opened_at,
-            opened_a_hz=opened_a_hz,
-            opened_b_hz=opened_b_hz,
-        )
+    def record_firing(self, session: Session, slot: Slot, *, target_hz: float, **shot) -> int:
+        """A whole firing at once, for records made outside `session run`: its intent, then its
+        SHOT (`shot` as record_shot takes it)."""
+        speeds = {k: shot.get(k) for k in ("motor_a_hz", "motor_b_hz", "predicted_m")}
+        shot_id = self.record_intent(session, slot, target_hz=target_hz, **speeds)
+        self.record_shot(shot_id, **shot)
         return shot_id
 
     def record_measurement(

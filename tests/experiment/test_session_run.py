@@ -43,6 +43,16 @@ def fire(op):
     op.expect(r"distance to the 2nd bounce .*: $")
 
 
+def confirm_a_shot(op):
+    """From the load prompt to the `y` that confirms the shot (a fitted valve fires by itself)."""
+    op.expect(r"Enter = spin up")
+    op.send("\r")
+    op.expect(r"f or Enter = fire")
+    op.send("f")
+    op.expect(r"press y to fire")
+    op.send("y")
+
+
 def answer(op, prompt, text):
     op.expect(prompt + r".*: $")
     op.send(text + "\r")
@@ -319,12 +329,7 @@ def test_with_a_fitted_valve_the_firing_is_logged_while_the_valve_is_still_open(
         rig_json("--json", "session", "new", "valve", "--spins", "8", "--trials", "2")
         op = PtyOperator("--port", emu.port, "session", "run", "valve")
         try:
-            op.expect(r"Enter = spin up")
-            op.send("\r")
-            op.expect(r"f or Enter = fire")
-            op.send("f")
-            op.expect(r"press y to fire")
-            op.send("y")
+            confirm_a_shot(op)
             op.expect(r"logged as shot record (\d+)")
             assert emu.status()["gpio"]["8"]["level"] == 1, "logged before the pulse ended"
             op.expect(r"motors stopped while you measure")
@@ -370,12 +375,7 @@ def test_a_firing_record_that_cannot_be_written_fires_nothing(xdg, firmware_elf,
         assert reader.execute("SELECT COUNT(*) FROM shots").fetchone() == (0,)
         op = PtyOperator("--port", emu.port, "session", "run", "full", file_size_limit=16)
         try:
-            op.expect(r"Enter = spin up")
-            op.send("\r")
-            op.expect(r"f or Enter = fire")
-            op.send("f")
-            op.expect(r"press y to fire")
-            op.send("y")
+            confirm_a_shot(op)
             line = op.expect(r"rig: (cannot write the shot log .*)\r?\n").group(1)
             assert op.wait() == 2
         finally:

@@ -108,19 +108,24 @@ def estop_byte_arrival(events):
     raise AssertionError("the E-stop byte never reached the AVR")
 
 
+def emergency_stop_from_elsewhere(emu, tmp_path):
+    """`rig --json stop --emergency` as another process (another terminal) runs it."""
+    return subprocess.run(
+        rig_command("--json", "--port", emu.port, "stop", "--emergency"),
+        env=rig_environment(tmp_path),
+        capture_output=True,
+        text=True,
+        timeout=30,
+    )
+
+
 def test_emergency_stop_from_another_process_reaches_the_rig_that_holds_the_port(emulated_rig, tmp_path):
     emu = emulated_rig(trace=True)
     holder = held_spin(emu, tmp_path, 10)
     try:
         emu.drain_events()
         pings = [(time.time(), emu.ping())]
-        stop = subprocess.run(
-            rig_command("--json", "--port", emu.port, "stop", "--emergency"),
-            env=rig_environment(tmp_path),
-            capture_output=True,
-            text=True,
-            timeout=30,
-        )
+        stop = emergency_stop_from_elsewhere(emu, tmp_path)
         pings.append((time.time(), emu.ping()))
         events = emu.drain_events()
         _, err = holder.communicate(timeout=20)
@@ -152,13 +157,7 @@ def test_emergency_stop_on_a_free_port_sends_the_byte_before_any_handshake(rig, 
     holder.kill()  # kill -9: its lock file names a process that no longer answers
     holder.wait()
     emu.drain_events()
-    stop = subprocess.run(
-        rig_command("--json", "--port", emu.port, "stop", "--emergency"),
-        env=rig_environment(tmp_path),
-        capture_output=True,
-        text=True,
-        timeout=30,
-    )
+    stop = emergency_stop_from_elsewhere(emu, tmp_path)
     assert stop.returncode == 0, stop.stderr
     assert json.loads(stop.stdout) == {**json.loads(stop.stdout), "state": "ESTOP", "sent_by_pid": None}
     first = min((e for e in emu.drain_events() if e.get("ev") == "rx"), key=lambda e: e["t"])

@@ -1,7 +1,7 @@
 """`rig session run`: shoot a campaign slot by slot on the rig, logging every shot as it happens.
 
 Per slot: the prediction and its picture, load the ball (Enter), spin up as `rig spin` does,
-READY, fire (confirmed; manual valve prompted and its moment recorded), the SHOT event is
+READY, fire (confirmed; manual valve prompted and its moment recorded), the SHOT event
 completes the firing record committed before FIRE went out, the motors stop (unless
 --keep-spinning), then the operator types the results. s = skip, r = redo (fire this slot
 again), q = quit are single keys at every prompt. A slot fired but not measured when the run

@@ -468,10 +468,15 @@ class ShotLog:
     def _update_firing(self, shot_id: int, **values) -> None:
         """Move a 'firing' record on (its SHOT arrived, or the operator said what happened)."""
         sets = ", ".join(f"{k} = ?" for k in values)
-        with self.transaction():
-            changed = self.db.execute(
-                f"UPDATE shots SET {sets} WHERE id = ? AND status = 'firing'", (*values.values(), shot_id)
-            ).rowcount
+        try:
+            with self.transaction():
+                changed = self.db.execute(
+                    f"UPDATE shots SET {sets} WHERE id = ? AND status = 'firing'", (*values.values(), shot_id)
+                ).rowcount
+        except sqlite3.Error as exc:
+            raise self._cannot_write(
+                exc, f"shot record {shot_id} stays 'firing': the next `rig session run` asks whether the ball flew"
+            ) from None
         if changed != 1:
             raise ShotLogError(f"shot record {shot_id} is not a firing in progress")
 

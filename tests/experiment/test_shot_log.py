@@ -112,6 +112,48 @@ def test_a_fired_shot_is_committed_before_its_measurement(tmp_path):
         assert [x.position for x in p.open_slots()] == [1, 2, 3]
 
 
+def test_the_firing_intent_comes_first_and_the_operator_settles_an_unfinished_one(tmp_path):
+    with ShotLog(tmp_path / "log.sqlite3") as log:
+        s = _new_session(log)
+        first, second = log.plan(s)[:2]
+        flew = log.record_intent(s, first, target_hz=-10, motor_a_hz=-10.1, motor_b_hz=-9.9)
+        prog = campaign.progress(log, s)
+        assert list(prog.firing) == [first.position] and prog.open_slots()[0] == first
+        log.confirm_flown(flew)
+        assert list(campaign.progress(log, s).pending) == [first.position]
+        not_flown = log.record_intent(s, second, target_hz=-10, motor_a_hz=None, motor_b_hz=None)
+        log.record_not_fired(not_flown, note="refused")
+        prog = campaign.progress(log, s)
+        assert second.position not in prog.firing and second in prog.open_slots()
+        with pytest.raises(ShotLogError, match="not a firing in progress"):
+            log.confirm_flown(not_flown)
+        statuses = [(x.id, x.status, x.motor_a_hz) for x in log.shots(s)]
+        assert statuses == [(flew, "pending", -10.1), (not_flown, "not_fired", None)]
+
+
+def test_a_v2_log_gains_the_firing_states_keeping_its_shots(tmp_path):
+    path = tmp_path / "v2.sqlite3"
+    raw = sqlite3.connect(path)
+    raw.executescript((FIXTURES / "shotlog_v1.sql").read_text())
+    raw.close()
+    from spinrig.host.experiment import shotlog
+
+    raw = sqlite3.connect(path, isolation_level=None)
+    raw.execute("BEGIN")
+    shotlog.MIGRATIONS[1](raw)  # v1 -> v2 only, as the previous spinrig left it
+    raw.execute("PRAGMA user_version = 2")
+    raw.execute(f"PRAGMA application_id = {APPLICATION_ID}")
+    raw.execute("COMMIT")
+    before = raw.execute("SELECT * FROM shots ORDER BY id").fetchall()
+    raw.close()
+    with ShotLog(path) as log:
+        assert log.schema_version == SCHEMA_VERSION == 3
+        assert log.db.execute("SELECT * FROM shots ORDER BY id").fetchall() == before
+        s = log.session("court-march")
+        shot_id = log.record_intent(s, log.plan(s)[0], target_hz=-10, motor_a_hz=None, motor_b_hz=None)
+        assert log.shots(s)[-1].id == shot_id and log.shots(s)[-1].status == "firing"
+
+
 def test_redo_keeps_the_discarded_firing_and_reopens_the_slot_skip_closes_it(tmp_path):
     with ShotLog(tmp_path / "log.sqlite3") as log:
         s = _new_session(log)

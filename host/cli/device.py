@@ -168,18 +168,19 @@ def _emergency(options):
     from spinrig.host.device.holder import ask_holder_to_estop, shareable
 
     url = portlib.resolve(options.port)
-    requested_at = time.time()
+    asked = time.monotonic()
     holder = ask_holder_to_estop(url) if shareable(url) else None
     if holder is not None:
+        relay_ms = round((time.monotonic() - asked) * 1000, 1)  # until the holder said it sent the byte
         if options.json:
-            emit_json({"state": "ESTOP", "sent_by_pid": holder, "requested_at": requested_at})
+            emit_json({"state": "ESTOP", "sent_by_pid": holder, "relay_ms": relay_ms})
         else:
             click.echo(f"emergency stop sent by pid {holder}, which holds {url}: `rig clear` releases it")
         return
     with options.connect(estop_first=True) as rig:
         state = _emergency_stop(rig)
     if options.json:
-        emit_json({"state": state, "sent_by_pid": None, "requested_at": requested_at})
+        emit_json({"state": state, "sent_by_pid": None, "relay_ms": None})
     else:
         click.echo("emergency stop latched: motors off; `rig clear` releases it")
 

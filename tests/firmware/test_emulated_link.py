@@ -8,7 +8,7 @@ import serial
 
 from spinrig import protocol as P
 from spinrig.host.device.client import Client
-from spinrig.host.emulator.harness import Emulator
+from spinrig.host.emulator.harness import EEPROM_MAGIC, Emulator
 
 pytestmark = pytest.mark.emulator
 
@@ -57,7 +57,7 @@ def test_config_with_a_bad_crc_in_the_eeprom_file_is_replaced_by_defaults(tmp_pa
         client.config_set("kp", 95)
         client.config_save()
     image = bytearray(eeprom.read_bytes())
-    image[kp_address()] ^= 0x01
+    image[len(EEPROM_MAGIC) + kp_address()] ^= 0x01  # the file is the image header, then the chip
     eeprom.write_bytes(bytes(image))
     with powered_on(eeprom) as (client, hello):
         assert "CONFIG_DEFAULTS" in client.status().flags

@@ -85,12 +85,6 @@ def test_rig_emulator_refuses_an_image_that_is_not_avr_firmware(rig, tmp_path):
 # ---------------------------------------------------------------- the E-stop from anywhere
 
 
-def sim_time_of(wall, pings):
-    """The emulator time at wall-clock `wall`, from (wall, sim) pairs taken around it."""
-    (w0, s0), (w1, s1) = pings
-    return s0 + (wall - w0) * (s1 - s0) / (w1 - w0)
-
-
 def first_zero_duty(events, after):
     """The emulator time by which both motors' duties were 0 (trace `duty` events after `after`)."""
     zero = {}
@@ -120,13 +114,15 @@ def emergency_stop_from_elsewhere(emu, tmp_path):
 
 
 def test_emergency_stop_from_another_process_reaches_the_rig_that_holds_the_port(emulated_rig, tmp_path):
+    """Latency = the relay (from `rig stop --emergency` asking until the holder said it wrote the
+    byte, on the asking process's clock) + the rig's part (the byte's arrival at the AVR until both
+    duties are 0, on the emulator's clock)."""
     emu = emulated_rig(trace=True)
     holder = held_spin(emu, tmp_path, 10)
     try:
         emu.drain_events()
-        pings = [(time.time(), emu.ping())]
+        asked_after = emu.ping()
         stop = emergency_stop_from_elsewhere(emu, tmp_path)
-        pings.append((time.time(), emu.ping()))
         events = emu.drain_events()
         _, err = holder.communicate(timeout=20)
     finally:
@@ -134,15 +130,15 @@ def test_emergency_stop_from_another_process_reaches_the_rig_that_holds_the_port
     assert stop.returncode == 0, stop.stderr
     reply = json.loads(stop.stdout)
     assert reply["state"] == "ESTOP" and reply["sent_by_pid"] == holder.pid
-    requested = sim_time_of(reply["requested_at"], pings)
-    stopped = first_zero_duty(events, after=pings[0][1])
     arrived = estop_byte_arrival(events)
+    stopped = first_zero_duty(events, after=asked_after)
+    latency_ms = reply["relay_ms"] + 1000 * (stopped - arrived)
     print(
-        f"E-stop from another process: both duties 0 {1000 * (stopped - requested):.1f} ms (emulator time) after "
-        f"`rig stop --emergency` asked; the byte reached the AVR {1000 * (arrived - requested):.1f} ms after"
+        f"E-stop from another process: {latency_ms:.1f} ms to both duties 0 (relay to the holder "
+        f"{reply['relay_ms']:.1f} ms, then {1000 * (stopped - arrived):.2f} ms emulator time from the byte)"
     )
-    assert requested <= arrived <= stopped
-    assert stopped - requested < 0.050
+    assert asked_after <= arrived <= stopped
+    assert latency_ms < 50
     assert holder.returncode == 5 and "emergency stop latched" in err
     assert motor_duties(emu) == (0, 0)
     status = subprocess.run(

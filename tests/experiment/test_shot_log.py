@@ -131,7 +131,7 @@ def test_the_firing_intent_comes_first_and_the_operator_settles_an_unfinished_on
         assert statuses == [(flew, "pending", -10.1), (not_flown, "not_fired", None)]
 
 
-def test_a_v2_log_gains_the_firing_states_keeping_its_shots(tmp_path):
+def test_a_v2_log_migrates_to_the_firing_states_keeping_its_shots(tmp_path):
     path = tmp_path / "v2.sqlite3"
     raw = sqlite3.connect(path)
     raw.executescript((FIXTURES / "shotlog_v1.sql").read_text())
@@ -144,11 +144,12 @@ def test_a_v2_log_gains_the_firing_states_keeping_its_shots(tmp_path):
     raw.execute("PRAGMA user_version = 2")
     raw.execute(f"PRAGMA application_id = {APPLICATION_ID}")
     raw.execute("COMMIT")
-    before = raw.execute("SELECT * FROM shots ORDER BY id").fetchall()
+    columns = ", ".join(row[1] for row in raw.execute("PRAGMA table_info(shots)"))
+    before = raw.execute(f"SELECT {columns} FROM shots ORDER BY id").fetchall()
     raw.close()
     with ShotLog(path) as log:
-        assert log.schema_version == SCHEMA_VERSION == 3
-        assert log.db.execute("SELECT * FROM shots ORDER BY id").fetchall() == before
+        assert log.schema_version == SCHEMA_VERSION == 4
+        assert log.db.execute(f"SELECT {columns} FROM shots ORDER BY id").fetchall() == before
         s = log.session("court-march")
         shot_id = log.record_intent(s, log.plan(s)[0], target_hz=-10, motor_a_hz=None, motor_b_hz=None)
         assert log.shots(s)[-1].id == shot_id and log.shots(s)[-1].status == "firing"

@@ -67,8 +67,8 @@ step_venv() {
     run venv-create "creating .venv" "install the python3-venv package" "$py" -m venv "$venv"
   fi
   # shellcheck disable=SC2086
-  run pip "pip install -e '.[dev,plot,video,firmware]'" "check that PyPI is reachable (log names the package)" \
-    "$venv/bin/pip" install --disable-pip-version-check -e "$top[dev,plot,video,firmware]" ${EXTRA_PIP:-}
+  run pip "pip install -e '.[dev,plot,video,firmware,view]'" "check that PyPI is reachable (log names the package)" \
+    "$venv/bin/pip" install --disable-pip-version-check -e "$top[dev,plot,video,firmware,view]" ${EXTRA_PIP:-}
   echo "$key" >"$state/venv.stamp"
 }
 

@@ -32,6 +32,7 @@ COMMANDS = {
     "report": "spinrig.host.cli.session:report",
     "calibrate": "spinrig.host.cli.session:calibrate",
     "measure": "spinrig.host.cli.session:measure",
+    "view": "spinrig.host.cli.session:view",
 }
 
 

@@ -10,6 +10,7 @@ import click
 from spinrig.host.base.units import mhz_to_hz, ms_to_s
 from spinrig.host.cli.main import json_option, pass_options
 from spinrig.host.cli.params import Seconds
+from spinrig.host.cli.view import live_view, view_option
 
 CSV_COLUMNS = ("t_s", "state", "target_hz", "meas_a_hz", "meas_b_hz", "duty_a_pm", "duty_b_pm", "flags", "faults")
 
@@ -69,9 +70,10 @@ def event_text(message):
 @click.option(
     "--duration", type=Seconds(0, 7 * 86400), default=0.0, help="Stop after S seconds (default: until Ctrl-C)."
 )
+@view_option
 @json_option
 @pass_options
-def monitor(options, raw, csv_path, rate, duration):
+def monitor(options, raw, csv_path, rate, duration, view_address):
     """Live telemetry and events until Ctrl-C (which ends it normally, exit 0).
 
     Text by default, one JSON object per event with --json (the wire fields, plus state_name,
@@ -86,11 +88,16 @@ def monitor(options, raw, csv_path, rate, duration):
       rig monitor --raw --duration 5
       rig --json monitor | jq -c 'select(.event == "STATE")'
       rig --json monitor | jq -c 'select(.state_name == "READY")'
+      rig monitor --view 8080                 and the speeds in a browser
     """
     start = time.monotonic()
     raw_lines = queue.Queue() if raw else None
     listener = (lambda direction, line: direction == "<" and raw_lines.put(line)) if raw else None
-    with options.connect(frame_listener=listener) as rig, _csv_writer(csv_path) as log:
+    with (
+        live_view(view_address, "rig monitor") as live,
+        options.connect(frame_listener=listener, observer=live.observer) as rig,
+        _csv_writer(csv_path) as log,
+    ):
         restore_ms = rig.config_get("tel_ms") if rate else None
         try:
             if rate:

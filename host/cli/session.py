@@ -1,4 +1,4 @@
-"""`rig session`, `rig report`, `rig calibrate`, `rig measure`: plan, shoot, log, report, calibrate."""
+"""`rig session`, `rig report`, `rig calibrate`, `rig measure`, `rig view`: plan, shoot, log, report, calibrate, show."""
 
 from pathlib import Path
 
@@ -13,6 +13,7 @@ from spinrig.host.cli.output import emit_json, plural, table, wrap
 from spinrig.host.cli.params import SESSION, Seconds, db_option
 from spinrig.host.cli.sim_options import ASSIGNMENT, PROFILE, SpinList, model_options
 from spinrig.host.cli.video import analysis_options, video_options
+from spinrig.host.cli.view import ViewAddress, live_view, view_option
 from spinrig.host.experiment.shotlog import ShotLog
 from spinrig.sim.aero import AERO, DEFAULT_AERO
 from spinrig.sim.fitting import RIG_FIT
@@ -153,6 +154,7 @@ def session_new(options, name, spins, trials, order, seed, note, db):
 )
 @click.option("--include-skipped", is_flag=True, help="Offer the slots skipped in earlier runs again.")
 @video_options
+@view_option
 @db_option
 @pass_options
 def session_run(
@@ -169,6 +171,7 @@ def session_run(
     video_ruler_m,
     video_scale,
     video_fps,
+    view_address,
     db,
 ):
     """Shoot the campaign on the rig, slot by slot, logging every shot; resumes where it stopped.
@@ -190,6 +193,7 @@ def session_run(
       rig --port emu:// session run sweep
       rig session run sweep --keep-spinning --profile physics
       rig session run sweep --include-skipped
+      rig session run sweep --view 0.0.0.0:8080        the table and Graph 4 on the projector
     """
     from spinrig.host.cli.output import Progress, Screen
     from spinrig.host.device.keys import KeyReader
@@ -219,7 +223,15 @@ def session_run(
                 f"session {name}: {p.n_done} of {p.n_planned} measured, {len(p.open_slots(include_skipped))} "
                 f"to go · {sim_options.heading()} · log {log.path}"
             )
-            with campaign.run_lock(log.path, name), KeyReader() as keys, options.connect() as rig:
+            from spinrig.host.experiment.report import model_label
+
+            shown = (log.path, name, sim_options, model_label(sim_options))
+            with (
+                campaign.run_lock(log.path, name),
+                live_view(view_address, f"rig session run {name}", session=shown) as live,
+                KeyReader() as keys,
+                options.connect(observer=live.observer) as rig,
+            ):
                 summary = CampaignRun(log, s, rig, OperatorInput(keys), screen, progress, settings).run()
     if options.json:
         emit_json(summary)
@@ -847,3 +859,49 @@ def calibrate(
             f"\n{verb} profile {save_profile} in {saved}: use it with --profile {save_profile}{hint} "
             f"(rig spin, predict, table, aim, report)"
         )
+
+
+@click.command("view")
+@click.argument("name", type=SESSION)
+@click.option(
+    "--at",
+    "address",
+    type=ViewAddress(),
+    default="127.0.0.1:8080",
+    envvar="RIG_VIEW",
+    show_envvar=True,
+    show_default=True,
+    metavar="[HOST:]PORT",
+    help="Where to serve the page.",
+)
+@model_options
+@db_option
+@pass_options
+def view(options, name, address, sim_options, db):
+    """Serve session NAME's Table 4 and Graph 4 in a browser from the shot log alone (no rig).
+
+    The page follows the log as shots are added, so it works beside a `rig session run` of the
+    same session in another terminal. Ctrl-C ends it.
+
+    \b
+    Examples:
+      rig view sweep                        http://127.0.0.1:8080/
+      rig view sweep --at 0.0.0.0:8080      for a projector on the LAN
+    """
+    import time
+
+    from spinrig.host.cli.view import announce
+    from spinrig.host.experiment.report import model_label
+    from spinrig.host.view.live import LiveView
+
+    with ShotLog(db, create=False) as log:
+        path = log.path
+        log.session(name)  # a typo in NAME is one line now, not a page saying nothing
+    session = (path, name, sim_options, model_label(sim_options))
+    with LiveView(address, f"rig view {name}", session=session, live=False) as live:
+        announce(live.url, address[0])
+        try:
+            while True:
+                time.sleep(3600)
+        except KeyboardInterrupt:
+            pass

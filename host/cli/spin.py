@@ -10,6 +10,7 @@ from spinrig.host.cli.main import json_option, pass_options
 from spinrig.host.cli.output import Progress, emit_json, wrap
 from spinrig.host.cli.params import Seconds, SignedArgsCommand
 from spinrig.host.cli.sim_options import SPIN_HZ, model_options
+from spinrig.host.cli.view import live_view, view_option
 from spinrig.host.device.spinning import OPEN_LOOP_NOTE, latched_problem, mean_spin_hz, spin_up, stopped_by_itself
 
 BAR_WIDTH = 12
@@ -80,6 +81,7 @@ class SpinRun:
         if not result.ready:
             return result, None
         after = fc.forecast(mean_spin_hz(result.reading), self.sim_options)
+        self.rig.observer.prediction("measured", after)
         self.say(ready_line(result))
         measured = "estimated" if result.reading.open_loop else "measured"  # open loop: feed-forward
         self.say(f"predicted at the {measured} {mean_spin_hz(result.reading):+.3f} Hz: {after.line()}")
@@ -121,9 +123,10 @@ class SpinRun:
     default=0.0,
     help="With --until-ready: keep spinning this many seconds after READY, then stop.",
 )
+@view_option
 @json_option
 @pass_options
-def spin(options, hz, sim_options, until_ready, timeout, hold):
+def spin(options, hz, sim_options, until_ready, timeout, hold, view_address):
     """Spin the ball to HZ (-16..16, negative = backspin), wait for READY, fire from the console.
 
     Shows the predicted distance to the second bounce (with its minmax spread) and a picture of
@@ -144,6 +147,7 @@ def spin(options, hz, sim_options, until_ready, timeout, hold):
       rig --json spin 10 --until-ready          scripted; exit 3 if not READY in 10 s
       rig spin -10 --until-ready --hold 30      keep it spinning 30 s
       rig spin 8 --profile physics --set mu=0.5 predict with other parameters
+      rig spin -10 --view 0.0.0.0:8080          and show it on the projector
     """
     if hold and not until_ready:
         raise BadInput("--hold needs --until-ready (the console keeps spinning until you quit)")
@@ -152,7 +156,8 @@ def spin(options, hz, sim_options, until_ready, timeout, hold):
         click.echo(sim_options.spin_heading(hz))
         click.echo(wrap(f"predicted: {before.line()}"))
         click.echo(fc.picture(before.prediction))
-    with options.connect() as rig:
+    with live_view(view_address, f"rig spin {hz:+g}") as live, options.connect(observer=live.observer) as rig:
+        rig.observer.prediction("set", before)
         run = SpinRun(rig, options, hz, sim_options, timeout)
         result, after = run.spin_up()
         if not result.ready:

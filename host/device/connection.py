@@ -19,6 +19,7 @@ import spinrig.host.device.ports as ports
 from spinrig.host.device.client import Client, ProtocolVersionWarning
 from spinrig.host.device.events import EventFeed
 from spinrig.host.device.motion import STOP_TIMEOUT_S
+from spinrig.host.device.observer import NO_OBSERVER
 from spinrig.host.device.tap import PortTap, stderr_frame_printer
 
 HELLO_TIMEOUT_S = 6.0  # the Uno's bootloader runs 0.5-2 s after the port opens
@@ -106,14 +107,24 @@ class RigConnection:
     """
 
     def __init__(
-        self, port=None, *, baud=115200, verbose=0, hello_timeout_s=HELLO_TIMEOUT_S, keepalive=True, frame_listener=None
+        self,
+        port=None,
+        *,
+        baud=115200,
+        verbose=0,
+        hello_timeout_s=HELLO_TIMEOUT_S,
+        keepalive=True,
+        frame_listener=None,
+        observer=None,
     ):
+        """observer: a RigObserver told of every device event and of what the drivers do (--view)."""
         self.requested_port = port
         self.baud = baud
         self.verbose = verbose
         self.hello_timeout_s = hello_timeout_s
         self.keepalive = keepalive
         self.frame_listener = frame_listener
+        self.observer = observer or NO_OBSERVER
         self.url = None
         self.serial = None
         self.tap = None
@@ -136,8 +147,10 @@ class RigConnection:
             if self.frame_listener is not None:
                 self.tap.add_listener(self.frame_listener)
             self._client = Client(self.tap)
+            self._client.subscribe(self.observer.device_event)
             self.events = EventFeed(self._client)
             self.hello = self._connect()
+            self.observer.connected(self.hello, self.url)
             if self.keepalive:
                 self._client.start_keepalive()
         except BaseException:

@@ -188,4 +188,5 @@ def fire_shot(rig, target_hz, wait_for_manual_valve=None, shot_timeout_s=3.0, wa
         events.wait_for(
             "STATE", timeout=shot_timeout_s + ms_to_s(shot.valve_ms), where=lambda m: m["prev"] == STATES.value("FIRE")
         )
+    rig.observer.shot(shot)
     return shot

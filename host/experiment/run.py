@@ -200,6 +200,7 @@ class CampaignRun:
 
         self._header(prog, slot)
         ahead = forecast(slot.setting_hz, self.settings.sim_options)
+        self.rig.observer.prediction("set", ahead)
         self.screen.say("prediction: " + ahead.line())
         self.screen.say(picture(ahead.prediction))
         self._ask_key("load the ball, then Enter = spin up · s = skip · q = quit", accept=(ENTER, "f"))
@@ -246,6 +247,7 @@ class CampaignRun:
                 from spinrig.host.experiment.forecast import forecast
 
                 again = forecast((a + b) / 2, self.settings.sim_options)
+                self.rig.observer.prediction("measured", again)
                 open_loop = result.reading.open_loop
                 unverified = f" ({OPEN_LOOP_NOTE})" if open_loop else ""
                 self.screen.say(
@@ -304,6 +306,7 @@ class CampaignRun:
                 continue  # cancelled or refused: the console said why
             shot = console.shots.pop()
             shot_id = self._record_firing(slot, shot)
+            self.rig.observer.session_changed()
             self.screen.say(f"  [logged as shot record {shot_id}]")
             if shot.valve_ms:
                 self._wait_shot_done()  # a STOP now would cut the valve pulse short
@@ -417,6 +420,7 @@ class CampaignRun:
             video_path=str(video.path) if video else None,
             video_json=video.json if video else None,
         )
+        self.rig.observer.session_changed()
         self.counts["measured"] += 1
         predicted = shot.predicted_m
         versus = f", model {predicted:.3f} m, residual {distance - predicted:+.3f} m" if predicted else ""

@@ -1,0 +1,36 @@
+"""Fixtures of the live-view tests: Debian's Chromium through Playwright, `rig` on a pty with --view."""
+
+import shutil
+import sys
+from pathlib import Path
+
+import pytest
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "experiment"))
+
+CHROMIUM = "/usr/bin/chromium"
+
+
+def chromium_path():
+    return CHROMIUM if Path(CHROMIUM).exists() else shutil.which("chromium")
+
+
+@pytest.fixture(scope="module")
+def browser():
+    """One headless Chromium for the module (Debian's: Playwright's own download is not used)."""
+    path = chromium_path()
+    if path is None:
+        pytest.skip("Debian's chromium is not installed: `make setup` installs it (apt-packages.txt)")
+    from playwright.sync_api import sync_playwright
+
+    with sync_playwright() as playwright:
+        launched = playwright.chromium.launch(executable_path=path, args=["--no-sandbox"])
+        yield launched
+        launched.close()
+
+
+@pytest.fixture
+def page(browser):
+    context = browser.new_context(viewport={"width": 1920, "height": 1080})
+    yield context.new_page()
+    context.close()

@@ -1,0 +1,184 @@
+"""The live view's server over real HTTP: read-only by construction, assets from the package, the hub coalescing for slow clients, `--view` refusals."""
+
+import http.client
+import json
+import socket
+
+import pytest
+from experiment_support import one_line_error, rig, xdg  # noqa: F401  (fixture)
+
+from spinrig.host.view.hub import Hub
+from spinrig.host.view.live import LiveView
+
+PAGES = ("/", "/view.css", "/view.js", "/api/state", "/events")
+METHODS = ("POST", "PUT", "DELETE", "PATCH", "HEAD", "OPTIONS", "TRACE", "FIRE", "PROPFIND")
+
+
+@pytest.fixture
+def served():
+    with LiveView(("127.0.0.1", 0), "rig spin -10") as view:
+        yield view
+
+
+def request(view, method, path, body=None):
+    connection = http.client.HTTPConnection(view.server.host, view.server.port, timeout=5)
+    try:
+        connection.request(method, path, body=body)
+        reply = connection.getresponse()
+        return reply.status, dict(reply.getheaders()), reply.read(4096) if path != "/events" else b""
+    finally:
+        connection.close()
+
+
+def test_every_method_but_get_is_refused_on_every_path(served):
+    for path in (*PAGES, "/nope", "/api/fire"):
+        for method in METHODS:
+            status, headers, _ = request(served, method, path, body=b'{"fire": true}')
+            assert status == 405, (method, path, status)
+            assert headers["allow"] == "GET"
+
+
+def test_unknown_paths_are_404_and_nothing_reaches_the_file_system(served):
+    for path in (
+        "/nope",
+        "/static/view.js",
+        "/index.html",
+        "/../pyproject.toml",
+        "/%2e%2e/server.py",
+        "/events/x",
+        "/api",
+    ):
+        status, _, body = request(served, "GET", path)
+        assert status == 404, (path, status, body)
+
+
+def test_the_page_and_its_assets_come_from_the_package_and_may_talk_to_this_server_only(served):
+    from importlib import resources
+
+    static = resources.files("spinrig.host.view").joinpath("static")
+    for path, name in (("/", "index.html"), ("/view.css", "view.css"), ("/view.js", "view.js")):
+        status, headers, body = request(served, "GET", path)
+        assert status == 200 and body == static.joinpath(name).read_bytes()[:4096]
+        assert "default-src 'self'" in headers["content-security-policy"]
+    html = static.joinpath("index.html").read_text()
+    assert "http://" not in html.replace('xmlns="http://www.w3.org', "") and "https://" not in html
+
+
+def test_the_snapshot_holds_the_newest_value_of_every_topic(served):
+    served.hub.publish("state", {"state": "SPINUP"})
+    served.hub.publish("state", {"state": "READY"})
+    status, _, body = request(served, "GET", "/api/state")
+    assert status == 200
+    doc = json.loads(body)
+    assert doc["state"] == {"state": "READY"} and doc["command"]["command"] == "rig spin -10"
+
+
+def read_events(stream, until):
+    """Server-sent events read from a stream until `until(events)` is true: [(name, data)]."""
+    events, fields = [], {}
+    while not until(events):
+        line = stream.readline()
+        if not line:
+            raise AssertionError(f"the stream ended; events so far: {events}")
+        line = line.decode().rstrip("\n")
+        if line == "":
+            if "event" in fields:
+                events.append((fields["event"], json.loads(fields["data"])))
+            fields = {}
+        elif not line.startswith(":"):
+            key, _, value = line.partition(": ")
+            fields[key] = value
+    return events
+
+
+def open_stream(view):
+    """GET /events; the reply with its headers read (its body is what the test reads, or not)."""
+    connection = http.client.HTTPConnection(view.server.host, view.server.port, timeout=10)
+    connection.request("GET", "/events")
+    reply = connection.getresponse()
+    assert reply.status == 200 and reply.getheader("content-type") == "text/event-stream"
+    reply.connection = connection
+    return reply
+
+
+def test_a_client_that_stalls_gets_the_newest_values_not_a_backlog(served):
+    sock = open_stream(served)
+    try:
+        read_events(sock, lambda events: any(name == "command" for name, _ in events))
+        # the client reads nothing while a thousand samples are published, 20 MB in all: more
+        # than the socket buffers hold, so what it is sent later is what the server chose
+        for i in range(1000):
+            served.hub.publish("tel", {"t": i, "filler": "x" * 20_000})
+        served.hub.publish("state", {"state": "READY"})
+        events = read_events(sock, lambda events: any(name == "state" for name, _ in events))
+    finally:
+        sock.connection.close()
+    tel = [data["t"] for name, data in events if name == "tel"]
+    assert tel[-1] == 999, "the newest sample must arrive"
+    assert len(tel) < 1000, "a slow reader is sent the newest values, not every one it missed"
+
+
+def test_publishing_does_not_wait_for_clients_that_never_read(served):
+    """Forty connections that never read a byte while a megabyte of values is published: the
+    publishing returns (it only stores and wakes), and a new client is served the newest value."""
+    stalled = [open_stream(served) for _ in range(40)]
+    try:
+        payload = {"filler": "x" * 1000}
+        for i in range(1000):
+            served.hub.publish("tel", {**payload, "t": i})
+        fresh = open_stream(served)
+        events = read_events(fresh, lambda events: any(name == "tel" for name, _ in events))
+        fresh.connection.close()
+        assert [data["t"] for name, data in events if name == "tel"] == [999]
+    finally:
+        for sock in stalled:
+            sock.connection.close()
+
+
+def test_the_hub_keeps_one_value_per_topic_for_whoever_has_not_read_it():
+    hub = Hub()
+    for i in range(500):
+        hub.publish("tel", {"t": i})
+    hub.publish("shot", {"shot": 1})
+    news = hub.newer_than({})
+    assert [(topic, json.loads(text)) for topic, _, text in news] == [("tel", {"t": 499}), ("shot", {"shot": 1})]
+    seen = {topic: seq for topic, seq, _ in news}
+    assert hub.newer_than(seen) == []
+
+
+def test_a_value_that_is_not_json_is_dropped_not_raised():
+    hub = Hub()
+    hub.publish("tel", {"a_hz": float("nan")})
+    assert hub.snapshot() == {}
+
+
+def test_view_without_its_libraries_says_how_to_install_them(xdg, monkeypatch):
+    import sys
+
+    monkeypatch.setitem(sys.modules, "starlette", None)  # as if the extra were not installed
+    result = rig("--port", "loop://", "spin", "-10", "--view", "0")
+    line = one_line_error(result, 2)
+    assert "starlette" in line and "pip install 'spinrig[view]'" in line
+
+
+@pytest.mark.parametrize(
+    "value, says", [("localhost:http", "give PORT or HOST:PORT"), ("70000", "0..65535"), ("", "give PORT")]
+)
+def test_a_bad_view_address_is_one_line_and_exit_2(xdg, value, says):
+    line = one_line_error(rig("--port", "loop://", "spin", "-10", "--view", value), 2)
+    assert says in line
+
+
+def test_a_port_in_use_is_one_line_naming_another(xdg):
+    with socket.socket() as taken:
+        taken.bind(("127.0.0.1", 0))
+        taken.listen()
+        port = taken.getsockname()[1]
+        line = one_line_error(rig("--port", "loop://", "spin", "-10", "--view", f"127.0.0.1:{port}"), 2)
+    assert f"127.0.0.1:{port}" in line and "choose another port" in line
+
+
+def test_rig_view_of_a_session_that_is_not_there_is_one_line(xdg):
+    rig("session", "import", "--essay", "essay")
+    line = one_line_error(rig("view", "esay"), 2)
+    assert "esay" in line

@@ -865,6 +865,7 @@ def calibrate(
 @click.argument("name", type=SESSION)
 @click.option(
     "--at",
+    "--view",
     "address",
     type=ViewAddress(),
     default="127.0.0.1:8080",
@@ -872,7 +873,7 @@ def calibrate(
     show_envvar=True,
     show_default=True,
     metavar="[HOST:]PORT",
-    help="Where to serve the page.",
+    help="Where to serve the page (--view, as on the commands that hold the rig, says the same).",
 )
 @model_options
 @db_option

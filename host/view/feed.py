@@ -38,7 +38,7 @@ def forecast_payload(forecast):
         "high_m": finite(forecast.high_m),
         # formatted as `rig` prints them (Forecast.line), so page and terminal read the same
         "text": {
-            "spin": f"{forecast.spin_hz:+.2f}",
+            "spin": f"{forecast.spin_hz:+.3f}",
             "distance": f"{forecast.distance_m:.2f}",
             "spread": f"{forecast.half_range_m:.2f}",
             "low": f"{forecast.low_m:.2f}",

@@ -67,7 +67,7 @@ class ViewApp:
             body, kind = self.assets[path]
             reply = Response(body, media_type=kind)
         elif path == "/api/state":
-            reply = JSONResponse(self.hub.snapshot())
+            reply = JSONResponse({**self.hub.snapshot(), "viewers": self.streams})
         elif path == "/events":
             await self.event_stream(receive, send)
             return

@@ -1,18 +1,12 @@
 """Fixtures of the live-view tests: Debian's Chromium through Playwright, `rig` on a pty with --view."""
 
-import shutil
 import sys
 from pathlib import Path
 
 import pytest
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "experiment"))
-
-CHROMIUM = "/usr/bin/chromium"
-
-
-def chromium_path():
-    return CHROMIUM if Path(CHROMIUM).exists() else shutil.which("chromium")
+from view_support import chromium_path  # noqa: E402
 
 
 @pytest.fixture(scope="module")

@@ -101,7 +101,7 @@ function showForecast(which, f) {
     for (const name of ["spin", "distance", "spread", "first"]) set(name, "—");
     return;
   }
-  set("spin", f.text.spin + " Hz");
+  set("spin", f.text.spin);
   set("distance", f.text.distance);
   set("spread", f.text.spread);
   set("first", f.text.first);
@@ -199,15 +199,15 @@ function drawGraph4(s, latest) {
   clear(svg);
   const dists = s.curve.map((c) => c[1]).concat(s.shots.map((p) => p[1]));
   const lo = Math.floor(Math.min(...dists) * 2) / 2, hi = Math.ceil(Math.max(...dists) * 2) / 2;
-  const x = scale(-16, 16, 60, 625), y = scale(lo, hi, 380, 14);
+  const x = scale(-16, 16, 60, 625), y = scale(lo, hi, 480, 14);
   for (let v = lo; v <= hi + 1e-9; v += 0.5) {
     svgEl(svg, "line", { class: "grid", x1: 60, y1: y(v), x2: 625, y2: y(v) });
     svgEl(svg, "text", { x: 8, y: y(v) + 6 }, v.toFixed(1));
   }
-  for (let v = -16; v <= 16; v += 4) svgEl(svg, "text", { x: x(v) - 12, y: 404 }, String(v));
-  svgEl(svg, "line", { class: "axis", x1: 60, y1: 380, x2: 625, y2: 380 });
-  svgEl(svg, "line", { class: "axis", x1: 60, y1: 14, x2: 60, y2: 380 });
-  svgEl(svg, "text", { x: 500, y: 372 }, "spin Hz");
+  for (let v = -16; v <= 16; v += 4) svgEl(svg, "text", { x: x(v) - 12, y: 504 }, String(v));
+  svgEl(svg, "line", { class: "axis", x1: 60, y1: 480, x2: 625, y2: 480 });
+  svgEl(svg, "line", { class: "axis", x1: 60, y1: 14, x2: 60, y2: 480 });
+  svgEl(svg, "text", { x: 500, y: 472 }, "spin Hz");
   svgEl(svg, "text", { x: 66, y: 34 }, "2nd bounce m");
   svgEl(svg, "polyline", { class: "curve", points: s.curve.map((c) => x(c[0]) + "," + y(c[1])).join(" ") });
   for (const p of s.shots) svgEl(svg, "circle", { class: "shot", cx: x(p[0]), cy: y(p[1]), r: 4 });
@@ -247,7 +247,10 @@ function connect() {
   on("shot", showShot);
   on("session", showSession);
   on("fault", (f) => ($("reason").textContent = "fault: " + f.faults.join(", ")));
-  on("session_error", (e) => ($("session-none").textContent = e.error));
+  on("session_error", (e) => {
+    document.body.classList.remove("no-session");
+    $("session-none").textContent = e.error;
+  });
   events.onopen = () => { $("connection").textContent = "live"; $("connection").className = "connection live"; };
   events.onerror = () => { $("connection").textContent = "offline: the command has ended?"; $("connection").className = "connection offline"; };
 }

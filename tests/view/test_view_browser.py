@@ -1,0 +1,297 @@
+"""The live view in Debian's Chromium (Playwright) against the real firmware in the emulated rig, `rig` typed at on a pty.
+
+Everything is read from the rendered page; the terminal (with -v, every frame the rig sent)
+is what the page is checked against. Screenshots land in build/view/.
+"""
+
+import contextlib
+import os
+import re
+import signal
+import subprocess
+import time
+from pathlib import Path
+
+import pytest
+from experiment_support import rig_json, xdg  # noqa: F401  (fixture)
+from playwright.sync_api import expect
+from pty_operator import PtyOperator
+from test_session_run import fire, results
+from view_support import chromium_path
+
+from spinrig.host.emulator.harness import default_binary
+from spinrig.host.experiment.shotlog import ShotLog
+
+pytestmark = [pytest.mark.emulator, pytest.mark.browser]
+
+SHOTS = Path(__file__).resolve().parents[2] / "build" / "view"
+TEL_FRAME = re.compile(r"< \$\d+,TEL,(\d+),\d+,\d+,(-?\d+),(-?\d+),(-?\d+),")
+# records every text #state shows, with the page's clock, from the moment it is installed
+RECORD_STATES = """() => {
+  window.statesSeen = [];
+  new MutationObserver(() => statesSeen.push([document.getElementById('state').textContent, Date.now()]))
+    .observe(document.getElementById('state'), {childList: true, characterData: true, subtree: true});
+}"""
+
+
+@pytest.fixture(autouse=True)
+def built(firmware_elf):
+    if not default_binary().exists():
+        pytest.fail(f"{default_binary()} is missing: run `make emulator`")
+
+
+def viewed(*args):
+    """`rig ARGS --view 127.0.0.1:0` on a pty, and the URL it printed."""
+    op = PtyOperator(*args, "--view", "127.0.0.1:0")
+    return op, op.expect(r"live view: (http://127\.0\.0\.1:\d+/)").group(1)
+
+
+def text(page, selector):
+    return page.locator(selector).inner_text()
+
+
+def wait_text(page, selector, wanted, timeout_ms=10_000):
+    # a locator assertion, not wait_for_function: the page's CSP forbids evaluating strings in it
+    expect(page.locator(selector)).to_contain_text(wanted, timeout=timeout_ms)
+
+
+def wait_until(page, expression, timeout_s=10.0):
+    deadline = time.monotonic() + timeout_s
+    while not page.evaluate(expression):
+        assert time.monotonic() < deadline, f"{expression} never held"
+        time.sleep(0.02)
+
+
+def fits_the_screen(page):
+    width, height = page.evaluate("[document.documentElement.scrollWidth, document.documentElement.scrollHeight]")
+    return width <= 1920 and height <= 1080
+
+
+def screenshot(page, name):
+    SHOTS.mkdir(parents=True, exist_ok=True)
+    page.screenshot(path=str(SHOTS / name))
+
+
+def telemetry(screen):
+    """(state, target, A, B) of every TEL frame the terminal showed, in Hz."""
+    return [(int(s), int(t) / 1000, int(a) / 1000, int(b) / 1000) for s, t, a, b in TEL_FRAME.findall(screen)]
+
+
+def test_spin_page_follows_the_rig_state_speeds_prediction_and_shot(xdg, page):
+    op, url = None, None
+    try:
+        op = PtyOperator("-v", "--port", "emu://", "spin", "-10", "--view", "127.0.0.1:0")
+        before = op.expect(
+            r"predicted: 2nd bounce at ([\d.]+) m ± ([\d.]+) m \(minmax [\d.]+\.\.[\d.]+ m\), 1st bounce at ([\d.]+) m"
+        )
+        url = op.expect(r"live view: (http://127\.0\.0\.1:\d+/)").group(1)
+        page.goto(url)
+        after = op.expect(r"predicted at the measured ([+-][\d.]+) Hz: 2nd bounce at ([\d.]+) m ± ([\d.]+) m")
+        wait_text(page, "#state", "READY")
+
+        # the prediction: the terminal's numbers, at the set and at the measured spin
+        wait_text(page, "#pred-measured-distance", after.group(2))
+        assert text(page, "#pred-set-distance") == before.group(1)
+        assert text(page, "#pred-set-spread") == before.group(2)
+        assert text(page, "#pred-set-first") == before.group(3)
+        assert text(page, "#pred-measured-spread") == after.group(3)
+        assert text(page, "#pred-measured-spin") == after.group(1)
+
+        # stop, then spin up again while the page watches: SPINUP, then READY within 1 s of the firmware's event
+        op.expect(r"keys: f or Enter")
+        op.send("s")
+        wait_text(page, "#state", "IDLE")
+        page.evaluate(RECORD_STATES)
+        op.send("r")
+        op.expect(r"< \$\d+,STATE,2,")  # SPINUP
+        op.expect(r"< \$\d+,STATE,3,2,")  # READY, from SPINUP
+        firmware_ready_at = time.time()
+        wait_until(page, "statesSeen.some(([s]) => s === 'READY')")
+        seen = page.evaluate("statesSeen")
+        states = [s for s, _ in seen]
+        assert "SPINUP" in states and states.index("SPINUP") < states.index("READY"), seen
+        page_ready_at = next(at for s, at in seen if s == "READY") / 1000
+        assert page_ready_at - firmware_ready_at < 1.0, (
+            f"READY on the page {page_ready_at - firmware_ready_at:.3f} s late"
+        )
+
+        # the speeds shown are a telemetry frame's (within 1 %)
+        page.wait_for_timeout(500)
+        shown = float(text(page, "#speed-a")), float(text(page, "#speed-b"))
+        op.expect(r"TEL")  # take in the frames printed meanwhile
+        recent = telemetry(op.text)[-4:]
+        assert any(
+            abs(shown[0] - a) <= 0.01 * abs(a) and abs(shown[1] - b) <= 0.01 * abs(b) for _, _, a, b in recent
+        ), (shown, recent)
+        assert text(page, "#target") == "-10.00"
+
+        # a shot: the page shows its record
+        op.send("f")
+        op.expect(r"press y to fire")
+        op.send("y")
+        op.expect(r"OPEN THE VALVE NOW")
+        op.send("\r")
+        number = op.expect(r"shot #(\d+) at").group(1)
+        wait_text(page, "#last-shot", f"#{number} at")
+        assert fits_the_screen(page)
+        screenshot(page, "spin.png")
+        op.send("q")
+        assert op.wait() == 0
+    finally:
+        if op is not None:
+            op.close()
+
+
+def test_session_run_page_grows_graph_4_shot_by_shot_for_twenty_browsers(xdg, browser):
+    rig_json("--json", "session", "new", "court", "--spins", "-10,10", "--trials", "2")
+    op, url = viewed("--port", "emu://", "session", "run", "court")
+    contexts = [browser.new_context(viewport={"width": 1920, "height": 1080})]
+    try:
+        pages = [contexts[0].new_page() for _ in range(20)]
+        for page in pages:
+            page.goto(url)
+            wait_text(page, "#session-progress", "0 of 4 measured")
+        assert pages[0].locator("#graph4 circle.mean").count() == 0
+        curve = pages[0].locator("#graph4 polyline.curve").get_attribute("points")
+        assert len(curve.split()) == 129, "the model curve over -16..16 Hz"
+
+        fire(op)
+        logged = results(op, "3.52")
+        for page in pages:
+            wait_text(page, "#session-progress", "1 of 4 measured")
+        point = pages[7].locator("#graph4 circle.mean")
+        assert point.count() == 1
+        assert float(point.get_attribute("data-distance")) == 3.52
+        assert float(point.get_attribute("data-setting")) == float(logged.group(1))
+        assert abs(float(point.get_attribute("data-spin")) - float(logged.group(4))) < 0.005
+        assert "3.520" in text(pages[7], "#table4")
+
+        fire(op)
+        results(op, "3.40")
+        for page in pages:
+            wait_text(page, "#session-progress", "2 of 4 measured")
+        point = pages[19].locator("#graph4 circle.mean")
+        assert point.count() == 1 and point.get_attribute("data-n") == "2"
+        assert float(point.get_attribute("data-distance")) == pytest.approx(3.46)
+        assert pages[19].locator("#graph4 line.errbar").count() >= 1, "two shots: an error bar"
+        assert text(pages[19], "#last-shot").startswith("-10.0 Hz trial 2: 3.400 m")
+        assert fits_the_screen(pages[0])
+        screenshot(pages[0], "session.png")
+        op.send("q")
+        assert op.wait() == 0
+    finally:
+        for context in contexts:
+            context.close()
+        op.close()
+    with ShotLog() as log:
+        measured = [s.distance_m for s in log.shots(log.session("court"), statuses=("ok",))]
+    assert measured == [3.52, 3.40], "no shot lost while twenty browsers watched"
+
+
+def test_the_page_needs_no_network_but_its_server(xdg, page):
+    """Every request that is not to the view's own server is blocked and recorded: none is made."""
+    rig_json("--json", "session", "import", "--essay", "essay")
+    op, url = viewed("view", "essay")
+    elsewhere, served = [], []
+    origin = url.rstrip("/")
+
+    def only_the_server(route):
+        request_url = route.request.url
+        if request_url.startswith(origin + "/") or request_url == origin:
+            served.append(request_url)
+            route.continue_()
+        else:
+            elsewhere.append(request_url)
+            route.abort()
+
+    try:
+        page.route("**/*", only_the_server)
+        page.goto(url)
+        wait_text(page, "#session-progress", "27 of 27 measured")
+        assert page.locator("#table4 tr").count() == 10  # the heading and the essay's nine settings
+        assert page.locator("#graph4 circle.mean").count() == 9
+        assert page.locator("#graph4 circle.shot").count() == 27
+        assert elsewhere == [], elsewhere
+        assert {u[len(origin) :] for u in served} >= {"/", "/view.css", "/view.js", "/events"}
+        assert fits_the_screen(page)
+        screenshot(page, "rig-view.png")
+    finally:
+        op.close()
+
+
+def test_slow_and_killed_clients_do_not_slow_the_control_loop(xdg, page, firmware_elf, tmp_path):
+    """While `rig spin` holds READY: twenty browsers on the page (five of them killed mid-stream)
+    and thirty streams that are never read. The emulator's trace of what the firmware received
+    shows the host's keepalive kept its pace, and the lease never ran out.
+
+    The browsers run at the lowest CPU priority: in a class they run on other computers, and
+    this test is about what the view does inside `rig`, not about a saturated machine."""
+    from spinrig.host.emulator.harness import Emulator
+
+    with Emulator(firmware_elf, eeprom=tmp_path / "eeprom.bin", ppr=20, speed=1.0, trace=True) as emu:
+        # --json: no progress line, so the terminal needs no reading while the clients come and go;
+        # the hold lasts until the test is done with them (Ctrl-C ends it)
+        op, url = viewed("--json", "--port", emu.port, "spin", "-10", "--until-ready", "--hold", "3600")
+        browsers, stalled = [], []
+        try:
+            browsers = [
+                subprocess.Popen(
+                    ["nice", "-n", "19", chromium_path(), "--headless=new", "--no-sandbox", "--disable-gpu"]
+                    + [f"--user-data-dir={tmp_path / f'browser{i}'}", url],
+                    stdout=subprocess.DEVNULL,
+                    stderr=subprocess.DEVNULL,
+                    start_new_session=True,
+                )
+                for i in range(20)
+            ]
+            stalled = [stalled_stream(url) for _ in range(30)]
+            op.expect(r'"ready": true')
+            ready_t = emu.ping()
+            page.goto(url)
+            wait_text(page, "#state", "READY")
+            wait_for_viewers(url, lambda n: n >= 51, "all twenty browsers, the thirty stalled streams and the page")
+            for proc in browsers[:5]:
+                os.killpg(proc.pid, signal.SIGKILL)
+            wait_for_viewers(url, lambda n: n <= 46, "the killed browsers' streams to end")
+            time.sleep(2)
+            end_t = emu.ping()
+            op.send("\x03")
+            assert op.wait(timeout=30) == 130, op.text[-2000:]
+            assert "motors stopped" in op.text
+        finally:
+            for proc in browsers:
+                with contextlib.suppress(ProcessLookupError):
+                    os.killpg(proc.pid, signal.SIGKILL)
+                proc.wait()
+            for sock in stalled:
+                sock.close()
+            op.close()
+        received = sorted(e["t"] for e in emu.drain_events() if e.get("ev") == "rx" and ready_t <= e["t"] <= end_t)
+    gaps = [b - a for a, b in zip(received, received[1:])]
+    assert len(received) > 20 and max(gaps) < 0.5, (
+        f"longest pause between host frames {max(gaps):.3f} s over {len(received)} frames (lease 1 s, keepalive 0.3 s)"
+    )
+
+
+def wait_for_viewers(url, condition, what, timeout_s=120.0):
+    import json
+    import urllib.request
+
+    deadline = time.monotonic() + timeout_s
+    while True:
+        viewers = json.load(urllib.request.urlopen(url + "api/state", timeout=5))["viewers"]
+        if condition(viewers):
+            return viewers
+        assert time.monotonic() < deadline, f"waited for {what}: {viewers} streams open"
+        time.sleep(0.2)
+
+
+def stalled_stream(url):
+    """A client that asks for the event stream and never reads a byte of it."""
+    import socket
+
+    host, port = re.match(r"http://([\d.]+):(\d+)/", url).groups()
+    sock = socket.create_connection((host, int(port)))
+    sock.setsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF, 4096)
+    sock.sendall(b"GET /events HTTP/1.1\r\nHost: view\r\n\r\n")
+    return sock

@@ -142,39 +142,47 @@ def test_spin_page_follows_the_rig_state_speeds_prediction_and_shot(xdg, page):
             op.close()
 
 
-def test_session_run_page_grows_graph_4_shot_by_shot_for_twenty_browsers(xdg, browser):
+@pytest.mark.slow
+def test_session_run_page_grows_graph_4_shot_by_shot_with_a_crowd_watching(xdg, browser, tmp_path):
+    """Twenty browsers and thirty streams that are never read watch the campaign, five of the
+    browsers are killed between the shots: the page shows every point, and no shot is lost."""
     rig_json("--json", "session", "new", "court", "--spins", "-10,10", "--trials", "2")
     op, url = viewed("--port", "emu://", "session", "run", "court")
-    contexts = [browser.new_context(viewport={"width": 1920, "height": 1080})]
+    crowd = Crowd(url, tmp_path)
+    # a context each, as two people's browsers (one browser keeps at most six connections to a
+    # server over HTTP/1.1, and each page holds one open for its event stream)
+    contexts = [browser.new_context(viewport={"width": 1920, "height": 1080}) for _ in range(2)]
     try:
-        pages = [contexts[0].new_page() for _ in range(20)]
+        pages = [context.new_page() for context in contexts]
         for page in pages:
             page.goto(url)
             wait_text(page, "#session-progress", "0 of 4 measured")
         assert pages[0].locator("#graph4 circle.mean").count() == 0
         curve = pages[0].locator("#graph4 polyline.curve").get_attribute("points")
         assert len(curve.split()) == 129, "the model curve over -16..16 Hz"
+        crowd.wait_until_watching(pages_too=len(pages))
 
         fire(op)
         logged = results(op, "3.52")
         for page in pages:
             wait_text(page, "#session-progress", "1 of 4 measured")
-        point = pages[7].locator("#graph4 circle.mean")
+        point = pages[1].locator("#graph4 circle.mean")
         assert point.count() == 1
         assert float(point.get_attribute("data-distance")) == 3.52
         assert float(point.get_attribute("data-setting")) == float(logged.group(1))
         assert abs(float(point.get_attribute("data-spin")) - float(logged.group(4))) < 0.005
-        assert "3.520" in text(pages[7], "#table4")
+        assert "3.520" in text(pages[1], "#table4")
 
+        crowd.kill(5)
         fire(op)
         results(op, "3.40")
         for page in pages:
             wait_text(page, "#session-progress", "2 of 4 measured")
-        point = pages[19].locator("#graph4 circle.mean")
+        point = pages[0].locator("#graph4 circle.mean")
         assert point.count() == 1 and point.get_attribute("data-n") == "2"
         assert float(point.get_attribute("data-distance")) == pytest.approx(3.46)
-        assert pages[19].locator("#graph4 line.errbar").count() >= 1, "two shots: an error bar"
-        assert text(pages[19], "#last-shot").startswith("-10.0 Hz trial 2: 3.400 m")
+        assert pages[0].locator("#graph4 line.errbar").count() >= 1, "two shots: an error bar"
+        assert text(pages[0], "#last-shot").startswith("-10.0 Hz trial 2: 3.400 m")
         assert fits_the_screen(pages[0])
         screenshot(pages[0], "session.png")
         op.send("q")
@@ -182,10 +190,11 @@ def test_session_run_page_grows_graph_4_shot_by_shot_for_twenty_browsers(xdg, br
     finally:
         for context in contexts:
             context.close()
+        crowd.close()
         op.close()
     with ShotLog() as log:
         measured = [s.distance_m for s in log.shots(log.session("court"), statuses=("ok",))]
-    assert measured == [3.52, 3.40], "no shot lost while twenty browsers watched"
+    assert measured == [3.52, 3.40], "no shot lost while the crowd watched"
 
 
 def test_the_page_needs_no_network_but_its_server(xdg, page):
@@ -219,58 +228,81 @@ def test_the_page_needs_no_network_but_its_server(xdg, page):
         op.close()
 
 
+@pytest.mark.slow
 def test_slow_and_killed_clients_do_not_slow_the_control_loop(xdg, page, firmware_elf, tmp_path):
-    """While `rig spin` holds READY: twenty browsers on the page (five of them killed mid-stream)
-    and thirty streams that are never read. The emulator's trace of what the firmware received
-    shows the host's keepalive kept its pace, and the lease never ran out.
-
-    The browsers run at the lowest CPU priority: in a class they run on other computers, and
-    this test is about what the view does inside `rig`, not about a saturated machine."""
+    """While `rig spin` holds READY: the crowd (twenty browsers, five of them killed mid-stream,
+    and thirty streams never read). The emulator's trace of what the firmware received shows
+    the host's keepalive kept its pace, and the lease never ran out."""
     from spinrig.host.emulator.harness import Emulator
 
     with Emulator(firmware_elf, eeprom=tmp_path / "eeprom.bin", ppr=20, speed=1.0, trace=True) as emu:
         # --json: no progress line, so the terminal needs no reading while the clients come and go;
         # the hold lasts until the test is done with them (Ctrl-C ends it)
         op, url = viewed("--json", "--port", emu.port, "spin", "-10", "--until-ready", "--hold", "3600")
-        browsers, stalled = [], []
+        crowd = Crowd(url, tmp_path)
         try:
-            browsers = [
-                subprocess.Popen(
-                    ["nice", "-n", "19", chromium_path(), "--headless=new", "--no-sandbox", "--disable-gpu"]
-                    + [f"--user-data-dir={tmp_path / f'browser{i}'}", url],
-                    stdout=subprocess.DEVNULL,
-                    stderr=subprocess.DEVNULL,
-                    start_new_session=True,
-                )
-                for i in range(20)
-            ]
-            stalled = [stalled_stream(url) for _ in range(30)]
             op.expect(r'"ready": true')
             ready_t = emu.ping()
             page.goto(url)
             wait_text(page, "#state", "READY")
-            wait_for_viewers(url, lambda n: n >= 51, "all twenty browsers, the thirty stalled streams and the page")
-            for proc in browsers[:5]:
-                os.killpg(proc.pid, signal.SIGKILL)
-            wait_for_viewers(url, lambda n: n <= 46, "the killed browsers' streams to end")
+            crowd.wait_until_watching(pages_too=1)
+            crowd.kill(5)
             time.sleep(2)
             end_t = emu.ping()
             op.send("\x03")
             assert op.wait(timeout=30) == 130, op.text[-2000:]
             assert "motors stopped" in op.text
         finally:
-            for proc in browsers:
-                with contextlib.suppress(ProcessLookupError):
-                    os.killpg(proc.pid, signal.SIGKILL)
-                proc.wait()
-            for sock in stalled:
-                sock.close()
+            crowd.close()
             op.close()
         received = sorted(e["t"] for e in emu.drain_events() if e.get("ev") == "rx" and ready_t <= e["t"] <= end_t)
     gaps = [b - a for a, b in zip(received, received[1:])]
     assert len(received) > 20 and max(gaps) < 0.5, (
         f"longest pause between host frames {max(gaps):.3f} s over {len(received)} frames (lease 1 s, keepalive 0.3 s)"
     )
+
+
+class Crowd:
+    """Twenty headless browsers on the page (at the lowest CPU priority: in a class they run on
+    other computers) and thirty clients that open the event stream and never read it."""
+
+    BROWSERS, STALLED = 20, 30
+
+    def __init__(self, url, tmp_path):
+        self.url = url
+        self.browsers = [
+            subprocess.Popen(
+                ["nice", "-n", "19", chromium_path(), "--headless=new", "--no-sandbox", "--disable-gpu"]
+                + [f"--user-data-dir={tmp_path / f'browser{i}'}", url],
+                stdout=subprocess.DEVNULL,
+                stderr=subprocess.DEVNULL,
+                start_new_session=True,
+            )
+            for i in range(self.BROWSERS)
+        ]
+        self.stalled = [stalled_stream(url) for _ in range(self.STALLED)]
+        self.killed = 0
+
+    def wait_until_watching(self, pages_too):
+        everyone = self.BROWSERS + self.STALLED + pages_too
+        wait_for_viewers(self.url, lambda n: n >= everyone, f"{everyone} viewers")
+        self.everyone = everyone
+
+    def kill(self, n):
+        """SIGKILL n of the browsers, and wait until the server has ended their streams."""
+        for proc in self.browsers[self.killed : self.killed + n]:
+            os.killpg(proc.pid, signal.SIGKILL)
+        self.killed += n
+        left = self.everyone - self.killed
+        wait_for_viewers(self.url, lambda viewers: viewers <= left, "the killed browsers' streams to end")
+
+    def close(self):
+        for proc in self.browsers:
+            with contextlib.suppress(ProcessLookupError):
+                os.killpg(proc.pid, signal.SIGKILL)
+            proc.wait()
+        for sock in self.stalled:
+            sock.close()
 
 
 def wait_for_viewers(url, condition, what, timeout_s=120.0):

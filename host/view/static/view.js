@@ -9,6 +9,7 @@ const $ = (id) => document.getElementById(id);
 const samples = []; // {t, a, b, target}: the rolling chart's data
 let lastTelAt = 0;
 let live = false;
+let chartDirty = false; // redraw only when a sample came: twenty idle pages cost nothing
 
 function signed(v, places) {
   return (v >= 0 ? "+" : "") + v.toFixed(places);
@@ -51,6 +52,7 @@ function showTelemetry(tel) {
   $("speed-b").textContent = signed(tel.b_hz, 2);
   $("target").textContent = signed(tel.target_hz, 2);
   samples.push({ t: tel.t, a: tel.a_hz, b: tel.b_hz, target: tel.target_hz });
+  chartDirty = true;
   while (samples.length && tel.t - samples[0].t > CHART_WINDOW_S) samples.shift();
 }
 
@@ -257,7 +259,10 @@ function connect() {
 
 function tick() {
   if (live && lastTelAt && Date.now() - lastTelAt > STALE_AFTER_MS) $("rig").classList.add("stale");
-  drawChart();
+  if (chartDirty) {
+    chartDirty = false;
+    drawChart();
+  }
   requestAnimationFrame(() => setTimeout(tick, 100));
 }
 

@@ -38,6 +38,7 @@ help:
 	@echo "make bench-firmware  emulated-rig firmware benchmark (JSON)"
 	@echo "make video-set       render the video benchmark's test clips into build/video/"
 	@echo "make bench-video     video measurement accuracy and speed on them (JSON)"
+	@echo "make bench-view      live view inside rig spin: keepalive pace, viewer delay, with a crowd (JSON)"
 
 setup:
 	@firmware/toolchain/provision.sh all

@@ -94,7 +94,7 @@ def monitor(options, raw, csv_path, rate, duration, view_address):
     raw_lines = queue.Queue() if raw else None
     listener = (lambda direction, line: direction == "<" and raw_lines.put(line)) if raw else None
     with (
-        live_view(view_address, "rig monitor") as live,
+        live_view(view_address, "rig monitor", predicts=False) as live,
         options.connect(frame_listener=listener, observer=live.observer) as rig,
         _csv_writer(csv_path) as log,
     ):

@@ -50,13 +50,13 @@ def announce(url, host):
 
 
 @contextlib.contextmanager
-def live_view(address, describe, session=None):
+def live_view(address, describe, session=None, predicts=True):
     """The LiveView at `address` (None: no view) with its URL printed on stderr."""
     if address is None:
         yield _NoView()
         return
     from spinrig.host.view.live import LiveView
 
-    with LiveView(address, describe, session=session) as view:
+    with LiveView(address, describe, session=session, predicts=predicts) as view:
         announce(view.url, address[0])
         yield view

@@ -54,6 +54,7 @@ def telemetry_payload(status, t_s):
     a, b = status.measured_hz
     return {
         "t": round(t_s, 3),
+        "at_ms": round(time.time() * 1000),  # when the host had it: how late a viewer is, for benchmarks
         "state": status.state,
         "target_hz": round(status.target_hz, 3),
         "a_hz": round(a, 3),
@@ -67,17 +68,18 @@ def telemetry_payload(status, t_s):
 class ViewFeed(RigObserver):
     """The RigObserver of a command run with --view: publishes to the hub, never waits.
 
-    `describe` is what the page's heading says the command is (e.g. "rig spin -10").
+    `describe` is what the page's heading says the command is (e.g. "rig spin -10"); predicts:
+    whether it makes predictions (`rig monitor` only watches).
     """
 
-    def __init__(self, hub, describe, session_watcher=None):
+    def __init__(self, hub, describe, session_watcher=None, predicts=True):
         self.hub = hub
         self.start = time.monotonic()
         self.state = None
         self.history = []
         self.predictions = {"set": None, "measured": None}
         self.session_watcher = session_watcher
-        hub.publish("command", {"command": describe, "live": True})
+        hub.publish("command", {"command": describe, "live": True, "predicts": predicts})
 
     def connected(self, hello, url):
         self.hub.publish(

@@ -23,11 +23,12 @@ class LiveView:
 
     describe: the command as the page's heading names it. session: (db_path, name, sim_options,
     model_label) to show a campaign from the shot log. live=False: no rig (`rig view NAME`), so
-    there is no observer to feed. `observer` is what a command hands its rig connection.
+    there is no observer to feed. predicts=False: the command makes no predictions (monitor). `observer` is what a command hands its rig connection.
     """
 
-    def __init__(self, address, describe, session=None, live=True):
+    def __init__(self, address, describe, session=None, live=True, predicts=True):
         self.address, self.describe, self.session, self.live = address, describe, session, live
+        self.predicts = predicts
         self.hub = Hub()
         self.server = self.watcher = self.observer = None
 
@@ -45,9 +46,9 @@ class LiveView:
         if self.session is not None:
             self.watcher = SessionWatcher(self.hub, *self.session).start()
         if self.live:
-            self.observer = ViewFeed(self.hub, self.describe, self.watcher)
+            self.observer = ViewFeed(self.hub, self.describe, self.watcher, self.predicts)
         else:
-            self.hub.publish("command", {"command": self.describe, "live": False})
+            self.hub.publish("command", {"command": self.describe, "live": False, "predicts": False})
         return self
 
     def __exit__(self, *exc):

@@ -197,6 +197,22 @@ def test_session_run_page_grows_graph_4_shot_by_shot_with_a_crowd_watching(xdg, 
     assert measured == [3.52, 3.40], "no shot lost while the crowd watched"
 
 
+def test_monitor_page_shows_the_rig_without_a_prediction(xdg, page):
+    op, url = viewed("--port", "emu://", "monitor")
+    try:
+        page.goto(url)
+        wait_text(page, "#command", "rig monitor")
+        wait_text(page, "#state", "IDLE")
+        wait_text(page, "#speed-a", "+0.00")
+        wait_text(page, "#flight", "no prediction")
+        assert text(page, "#link").startswith("emu:// · firmware ")
+        op.send("\x03")  # Ctrl-C ends `rig monitor` normally
+        assert op.wait() == 0
+        wait_text(page, "#connection", "offline")
+    finally:
+        op.close()
+
+
 def test_the_page_needs_no_network_but_its_server(xdg, page):
     """Every request that is not to the view's own server is blocked and recorded: none is made."""
     rig_json("--json", "session", "import", "--essay", "essay")

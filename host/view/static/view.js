@@ -113,10 +113,7 @@ function drawFlight(pred) {
   const svg = $("flight");
   clear(svg);
   const shown = [pred.set, pred.measured].filter(Boolean);
-  if (!shown.length) {
-    svgEl(svg, "text", { x: 20, y: 150 }, "no prediction: this command only watches the rig");
-    return;
-  }
+  if (!shown.length) return;
   const far = Math.max(...shown.map((f) => Math.max(f.high_m, ...f.path.map((p) => p[0])))) * 1.06;
   const top = Math.max(1.2, ...shown.map((f) => Math.max(...f.path.map((p) => p[1])))) * 1.08;
   const x = scale(0, far, 40, 650), y = scale(0, top, 262, 10);
@@ -230,6 +227,10 @@ function drawGraph4(s, latest) {
 function showCommand(c) {
   $("command").textContent = c.command;
   document.body.classList.toggle("no-rig", !c.live);
+  if (!c.predicts) {
+    clear($("flight"));
+    svgEl($("flight"), "text", { x: 20, y: 150 }, "no prediction: " + c.command + " only watches the rig");
+  }
   live = c.live;
 }
 

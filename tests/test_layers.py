@@ -11,7 +11,7 @@ import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
 PACKAGES = {"host": "spinrig.host", "sim": "spinrig.sim", "protocol": "spinrig.protocol"}
-HOST_LAYERS = ("base", "device", "emulator", "experiment", "cli")
+HOST_LAYERS = ("base", "device", "emulator", "experiment", "view", "cli")
 PROTOCOL_GENERATOR = "spinrig.protocol.gen"
 
 
@@ -70,9 +70,17 @@ def crossings(module: str, imported: set[str]) -> list[str]:
     others = {
         "base": ["spinrig.protocol", "spinrig.sim"]
         + [f"spinrig.host.{other}" for other in HOST_LAYERS if other != "base"],
-        "device": ["spinrig.host.cli", "spinrig.host.experiment", "spinrig.host.emulator", "spinrig.sim"],
-        "emulator": ["spinrig.host.cli", "spinrig.host.experiment", "spinrig.sim"],
-        "experiment": ["spinrig.host.cli", "spinrig.host.emulator"],
+        "device": [
+            "spinrig.host.cli",
+            "spinrig.host.experiment",
+            "spinrig.host.emulator",
+            "spinrig.host.view",
+            "spinrig.sim",
+        ],
+        "emulator": ["spinrig.host.cli", "spinrig.host.experiment", "spinrig.host.view", "spinrig.sim"],
+        "experiment": ["spinrig.host.cli", "spinrig.host.emulator", "spinrig.host.view"],
+        # the live view is fed through device.observer: the drivers never import it
+        "view": ["spinrig.host.cli", "spinrig.host.emulator"],
     }
     if layer in others:
         forbid(others[layer], f"host.{layer} may not import that layer")
@@ -116,6 +124,10 @@ def test_no_module_crosses_a_layer(path):
         ("spinrig.host.emulator.harness", "from spinrig.host.experiment import run\n", "host.emulator may not"),
         ("spinrig.host.experiment.run", "from spinrig.host.cli.output import Screen\n", "host.experiment may not"),
         ("spinrig.host.experiment.run", "import click\n", "only host.cli imports click"),
+        ("spinrig.host.experiment.run", "from spinrig.host.view.hub import Hub\n", "host.experiment may not"),
+        ("spinrig.host.device.spinning", "import spinrig.host.view.feed\n", "host.device may not"),
+        ("spinrig.host.view.server", "from spinrig.host.cli.view import announce\n", "host.view may not"),
+        ("spinrig.host.view.server", "import click\n", "only host.cli imports click"),
     ],
 )
 def test_the_checker_catches_a_crossing(module, source, rule):
@@ -133,6 +145,10 @@ def test_the_checker_catches_a_crossing(module, source, rule):
         ),
         ("spinrig.protocol.gen.generate", "from ..catalog import REQUESTS\nfrom . import schema\n"),
         ("spinrig.protocol.catalog", "from . import _tables\n"),
+        (
+            "spinrig.host.view.session_watch",
+            "from spinrig.host.experiment.report import summarise\nfrom spinrig.host.device.replies import Status\n",
+        ),
     ],
 )
 def test_the_checker_lets_the_allowed_directions_pass(module, source):

@@ -101,6 +101,7 @@ class Hub:
             return self._changed
 
     def newer_than(self, seen):
-        """[(topic, seq, text)] of the topics whose newest value `seen` (topic -> seq) lacks."""
+        """[(topic, seq, text)] of the topics whose newest value `seen` (topic -> seq) lacks, oldest first."""
         with self._lock:
-            return [(t, seq, text) for t, (seq, text) in self._topics.items() if seen.get(t, 0) < seq]
+            news = [(t, seq, text) for t, (seq, text) in self._topics.items() if seen.get(t, 0) < seq]
+        return sorted(news, key=lambda item: item[1])  # in the order they were published

@@ -7,6 +7,7 @@ the package (no CDN), and its Content-Security-Policy lets it talk to this serve
 
 import asyncio
 import json
+import os
 import socket
 import threading
 from importlib import resources
@@ -104,6 +105,7 @@ class ViewApp:
                 chunk = "".join(f"event: {topic}\ndata: {text}\n\n" for topic, _, text in news)
                 await self._send(send, chunk)
                 seen.update((topic, seq) for topic, seq, _ in news)
+            await self._send(send, "", more=False)  # the command is leaving: end the response properly
         except (asyncio.TimeoutError, asyncio.CancelledError, OSError):
             pass  # a stalled or vanished client: drop it, the others go on
         finally:
@@ -119,9 +121,9 @@ class ViewApp:
         stream.cancel()
 
     @staticmethod
-    async def _send(send, text):
+    async def _send(send, text, more=True):
         await asyncio.wait_for(
-            send({"type": "http.response.body", "body": text.encode(), "more_body": True}), SEND_TIMEOUT_S
+            send({"type": "http.response.body", "body": text.encode(), "more_body": more}), SEND_TIMEOUT_S
         )
 
 
@@ -146,7 +148,8 @@ class ViewServer:
 
         family = socket.AF_INET6 if ":" in self.host else socket.AF_INET
         sock = socket.socket(family, socket.SOCK_STREAM)
-        sock.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
+        if os.name != "nt":  # on Windows it would let two servers share the port
+            sock.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
         try:
             sock.bind((self.host, self.port))
         except OSError as exc:

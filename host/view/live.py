@@ -43,12 +43,15 @@ class LiveView:
         from spinrig.host.view.session_watch import SessionWatcher
 
         self.server = ViewServer(self.hub, *self.address).start()
-        if self.session is not None:
-            self.watcher = SessionWatcher(self.hub, *self.session).start()
+        # the command first: a page that reconnects to a new command starts afresh from it
         if self.live:
-            self.observer = ViewFeed(self.hub, self.describe, self.watcher, self.predicts)
+            self.observer = ViewFeed(self.hub, self.describe, predicts=self.predicts)
         else:
             self.hub.publish("command", {"command": self.describe, "live": False, "predicts": False})
+        if self.session is not None:
+            self.watcher = SessionWatcher(self.hub, *self.session).start()
+            if self.observer is not None:
+                self.observer.session_watcher = self.watcher
         return self
 
     def __exit__(self, *exc):

@@ -213,6 +213,36 @@ def test_monitor_page_shows_the_rig_without_a_prediction(xdg, page):
         op.close()
 
 
+def test_a_page_left_open_follows_the_next_command_on_the_same_port(xdg, page):
+    """The projector keeps its tab: when one command ends and the next serves the same port,
+    the page reconnects by itself and shows the new command, nothing of the last one."""
+    import socket
+
+    rig_json("--json", "session", "import", "--essay", "essay")
+    with socket.socket() as probe:
+        probe.bind(("127.0.0.1", 0))
+        port = probe.getsockname()[1]
+    first = PtyOperator("view", "essay", "--view", f"127.0.0.1:{port}")
+    try:
+        first.expect(r"live view: ")
+        page.goto(f"http://127.0.0.1:{port}/")
+        wait_text(page, "#session-progress", "27 of 27 measured")
+        first.send("\x03")
+        assert first.wait() == 0
+        wait_text(page, "#connection", "offline")
+    finally:
+        first.close()
+    second = PtyOperator("--port", "emu://", "monitor", "--view", f"127.0.0.1:{port}")
+    try:
+        second.expect(r"live view: ")
+        wait_text(page, "#command", "rig monitor", timeout_ms=20_000)  # EventSource retries by itself
+        wait_text(page, "#state", "IDLE")
+        assert not page.locator("#session").is_visible(), "the last command's campaign is gone"
+        assert page.locator("#rig").is_visible()
+    finally:
+        second.close()
+
+
 def test_the_page_needs_no_network_but_its_server(xdg, page):
     """Every request that is not to the view's own server is blocked and recorded: none is made."""
     rig_json("--json", "session", "import", "--essay", "essay")

@@ -225,7 +225,12 @@ function drawGraph4(s, latest) {
 // ---------------------------------------------------------------- the stream
 
 function showCommand(c) {
+  // a new command (the page reconnected after a restart): nothing of the last one stays
   $("command").textContent = c.command;
+  document.body.classList.add("no-session");
+  showPrediction({ set: null, measured: null });
+  $("last-shot").textContent = "none yet";
+  $("last-shot").className = "last-shot dim";
   document.body.classList.toggle("no-rig", !c.live);
   if (!c.predicts) {
     clear($("flight"));

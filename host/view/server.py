@@ -84,7 +84,8 @@ class ViewApp:
             await send({"type": "http.response.body", "body": b"too many viewers\n"})
             return
         self.streams += 1
-        watcher = asyncio.create_task(self._end_on_disconnect(receive, asyncio.current_task()))
+        gone = asyncio.Event()
+        watcher = asyncio.create_task(self._end_on_disconnect(receive, asyncio.current_task(), gone))
         try:
             headers = [(b"content-type", b"text/event-stream"), *SECURITY_HEADERS]
             await asyncio.wait_for(
@@ -93,7 +94,7 @@ class ViewApp:
             history = json.dumps(self.hub.history(), separators=(",", ":"))
             await self._send(send, f"event: history\ndata: {history}\n\n")
             seen = {}
-            while not self.hub.closed:
+            while not self.hub.closed and not gone.is_set():
                 changed = self.hub.changed_event()
                 news = self.hub.newer_than(seen)
                 if not news:
@@ -113,11 +114,13 @@ class ViewApp:
             self.streams -= 1
 
     @staticmethod
-    async def _end_on_disconnect(receive, stream):
+    async def _end_on_disconnect(receive, stream, gone):
         """A browser that closed its tab or died: end its stream (the server would otherwise
-        keep writing into a closed connection, which it silently discards)."""
+        keep writing into a closed connection, which it silently discards). Both the flag and
+        the cancel: Python 3.11's wait_for can swallow a cancel that meets a finishing send."""
         while (await receive())["type"] != "http.disconnect":
             pass
+        gone.set()
         stream.cancel()
 
     @staticmethod

@@ -332,15 +332,16 @@ class Crowd:
     def wait_until_watching(self, pages_too):
         everyone = self.BROWSERS + self.STALLED + pages_too
         wait_for_viewers(self.url, lambda n: n >= everyone, f"{everyone} viewers")
-        self.everyone = everyone
 
     def kill(self, n):
-        """SIGKILL n of the browsers, and wait until the server has ended their streams."""
+        """SIGKILL n of the browsers, and wait until the server has ended their streams (counted
+        from the streams open just before: a browser may briefly hold a second one while its
+        EventSource reconnects)."""
+        before = wait_for_viewers(self.url, lambda viewers: True, "a count")
         for proc in self.browsers[self.killed : self.killed + n]:
             os.killpg(proc.pid, signal.SIGKILL)
         self.killed += n
-        left = self.everyone - self.killed
-        wait_for_viewers(self.url, lambda viewers: viewers <= left, "the killed browsers' streams to end")
+        wait_for_viewers(self.url, lambda viewers: viewers <= before - n, "the killed browsers' streams to end")
 
     def close(self):
         for proc in self.browsers:

@@ -13,13 +13,13 @@ import pytest
 # Run in a fresh interpreter: the POSIX-only modules made unimportable before anything of
 # spinrig is imported, sys.platform set as the OS in question reports it.
 # The libraries that pick their own backend by OS (pyserial: serialwin32 on Windows, serialposix
-# here, which needs fcntl and termios; click: its Windows console; numpy, scipy, matplotlib:
-# their build's paths) are imported first, as this machine's own: only spinrig's code then
+# here, which needs fcntl and termios; click: its Windows console; asyncio: its Windows event
+# loop; numpy, scipy, matplotlib: their build's paths) are imported first, as this machine's own: only spinrig's code then
 # meets the missing modules and the other sys.platform (platformdirs reads it when spinrig
 # first imports it).
 PRELUDE = """
 import sys
-import click, numpy, scipy.optimize, sqlite3, matplotlib
+import asyncio, click, numpy, scipy.optimize, sqlite3, matplotlib
 import serial, serial.tools.list_ports, serial.rs485
 
 matplotlib.use("Agg")

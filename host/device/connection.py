@@ -23,6 +23,7 @@ from spinrig.host.base.units import ms_to_s
 from spinrig.host.device.client import Client, ProtocolVersionWarning
 from spinrig.host.device.events import EventFeed
 from spinrig.host.device.motion import STOP_TIMEOUT_S
+from spinrig.host.device.observer import NO_OBSERVER
 from spinrig.host.device.tap import PortTap, stderr_frame_printer
 
 HELLO_TIMEOUT_S = 6.0  # the Uno's bootloader runs 0.5-2 s after the port opens
@@ -119,14 +120,17 @@ class RigConnection:
         keepalive=True,
         frame_listener=None,
         estop_first=False,
+        observer=None,
     ):
-        """estop_first: the E-stop byte goes out the moment the port is open, before any handshake."""
+        """estop_first: the E-stop byte goes out the moment the port is open, before any handshake.
+        observer: a RigObserver told of every device event and of what the drivers do (--view)."""
         self.requested_port = port
         self.baud = baud
         self.verbose = verbose
         self.hello_timeout_s = hello_timeout_s
         self.keepalive = keepalive
         self.frame_listener = frame_listener
+        self.observer = observer or NO_OBSERVER
         self.url = None
         self.serial = None
         self.tap = None
@@ -156,10 +160,12 @@ class RigConnection:
             if self.frame_listener is not None:
                 self.tap.add_listener(self.frame_listener)
             self._client = Client(self.tap)
+            self._client.subscribe(self.observer.device_event)
             self.events = EventFeed(self._client)
             self._hold()
             self.hello = self._connect()
             self._restore_left_behind()
+            self.observer.connected(self.hello, self.url)
             if self.keepalive:
                 self._client.start_keepalive()
         except BaseException:

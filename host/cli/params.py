@@ -166,19 +166,18 @@ class SignedArgsCommand(click.Command):
 
 
 class SessionName(click.ParamType):
-    """A session name usable as a file name: letters, digits, '.', '_', '-'."""
+    """A session name usable as a file name: letters, digits, '.', '_', '-' (the shot log's own check)."""
 
     name = "NAME"
 
     def convert(self, value, param, ctx):
-        if not re.fullmatch(r"[A-Za-z0-9][A-Za-z0-9._-]{0,63}", str(value)):
-            self.fail(
-                f"{value!r} is not a session name: use letters, digits, '.', '_' or '-' "
-                "(up to 64, starting with a letter or digit)",
-                param,
-                ctx,
-            )
-        return str(value)
+        from spinrig.host.base.errors import ShotLogError
+        from spinrig.host.experiment.limits import check_name
+
+        try:
+            return check_name(value, "name")
+        except ShotLogError as exc:
+            self.fail(str(exc).removeprefix("name: "), param, ctx)
 
 
 SESSION = SessionName()

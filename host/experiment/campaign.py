@@ -17,9 +17,8 @@ import random
 from dataclasses import dataclass
 from pathlib import Path
 
+from spinrig.host.experiment.limits import ORDER_MODES
 from spinrig.host.experiment.shotlog import Session, ShotLog, ShotLogError, ShotRecord, Slot
-
-ORDER_MODES = ("as-given", "random")
 
 
 def plan_slots(spins: list[float], trials: int, order: str = "as-given", seed: int | None = None) -> list[Slot]:

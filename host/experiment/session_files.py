@@ -11,13 +11,10 @@ from __future__ import annotations
 import csv
 import io
 import json
-import math
 from pathlib import Path
 
+import spinrig.host.experiment.limits as limits
 from spinrig.host.base.clock import iso_utc
-from spinrig.host.device.replies import SPIN_LIMIT_HZ
-from spinrig.host.experiment.campaign import ORDER_MODES
-from spinrig.host.experiment.measure import MAX_DISTANCE_M, SPIN_RANGE_TEXT
 from spinrig.host.experiment.shotlog import (
     SCHEMA_VERSION,
     SHOT_IMPORT_FIELDS,
@@ -31,19 +28,6 @@ from spinrig.host.experiment.shotlog import (
 
 FORMAT = "spinrig-session"
 CSV_FIELDS = ("session",) + SHOT_IMPORT_FIELDS
-_FLOAT_FIELDS = {
-    "setting_hz",
-    "spin_hz",
-    "distance_m",
-    "first_bounce_m",
-    "target_hz",
-    "motor_a_hz",
-    "motor_b_hz",
-    "opened_a_hz",
-    "opened_b_hz",
-    "predicted_m",
-}
-_INT_FIELDS = {"position", "trial", "valve_ms", "device_shot"}
 
 
 def session_document(log: ShotLog, session: Session) -> dict:
@@ -81,54 +65,16 @@ def shots_csv(log: ShotLog, session: Session) -> str:
 # ------------------------------------------------------------------------------------ import
 
 
-def _bad(where: str, problem: str) -> ShotLogError:
-    return ShotLogError(f"{where}: {problem}")
-
-
-def _checked_shot(raw: dict, where: str) -> dict:
-    """A shot record with typed values, refusing what a measurement cannot be."""
-    unknown = set(raw) - set(SHOT_IMPORT_FIELDS) - {"session", "id"}
-    if unknown:
-        raise _bad(where, f"unknown field(s) {', '.join(sorted(unknown))}")
-    shot = {}
-    for key, value in raw.items():
-        if key in ("session", "id") or value is None or value == "":
-            continue
-        try:
-            shot[key] = float(value) if key in _FLOAT_FIELDS else int(value) if key in _INT_FIELDS else str(value)
-        except ValueError:
-            raise _bad(where, f"{key} = {value!r} is not a number") from None
-        if key in _FLOAT_FIELDS and not math.isfinite(shot[key]):
-            raise _bad(where, f"{key} = {value!r} is not a finite number")
-    for key in ("setting_hz", "trial"):
-        if key not in shot:
-            raise _bad(where, f"{key} is missing")
-    shot.setdefault("status", "ok")
-    if shot["status"] not in SHOT_STATUSES:
-        raise _bad(where, f"status {shot['status']!r} is not one of {', '.join(SHOT_STATUSES)}")
-    for key in ("setting_hz", "spin_hz", "target_hz"):
-        if key in shot and abs(shot[key]) > SPIN_LIMIT_HZ:
-            raise _bad(where, f"{key} = {shot[key]:g} is out of range: {SPIN_RANGE_TEXT}")
-    for key in ("distance_m", "first_bounce_m"):
-        if key in shot and not 0 < shot[key] <= MAX_DISTANCE_M:
-            raise _bad(where, f"{key} = {shot[key]:g} m is not a distance between 0 and {MAX_DISTANCE_M:g} m")
-    if shot["status"] == "ok":
-        if "distance_m" not in shot:
-            raise _bad(where, "a measured ('ok') shot needs distance_m")
-        if "spin_hz" not in shot:
-            shot["spin_hz"], shot["spin_source"] = shot["setting_hz"], "setting"
-        shot.setdefault("spin_source", "video")
-    if shot.get("spin_source") not in (None, *SPIN_SOURCES):
-        raise _bad(where, f"spin_source {shot['spin_source']!r} is not one of {', '.join(SPIN_SOURCES)}")
-    return shot
+def _checked_shot(raw, where: str) -> dict:
+    return limits.check_shot(raw, where, fields=SHOT_IMPORT_FIELDS, statuses=SHOT_STATUSES, spin_sources=SPIN_SOURCES)
 
 
 def plan_from_shots(shots: list[dict], *, ascending: bool = False) -> tuple[list[float], int, list[Slot]]:
     """Settings (first-appearance order, or ascending), trials and an as-given plan covering every shot."""
-    spins = list(dict.fromkeys(s["setting_hz"] for s in shots))
+    spins = limits.spins(list(dict.fromkeys(s["setting_hz"] for s in shots)), "setting_hz (the settings)")
     if ascending:
         spins.sort()
-    trials = max(s["trial"] for s in shots)
+    trials = limits.integer(max(s["trial"] for s in shots), "trial (the largest)", 1, limits.MAX_TRIALS)
     slots = [Slot(p, spin, t) for p, (spin, t) in enumerate((s, t) for s in spins for t in range(1, trials + 1))]
     return spins, trials, slots
 
@@ -138,7 +84,7 @@ def _store(log: ShotLog, name: str, shots: list[dict], *, meta: dict, slots: lis
         name,
         slots,
         spins=meta["spins"],
-        trials=int(meta["trials"]),
+        trials=meta["trials"],
         order_mode=meta.get("order_mode", "as-given"),
         seed=meta.get("seed"),
         source=meta.get("source", "import"),
@@ -148,52 +94,110 @@ def _store(log: ShotLog, name: str, shots: list[dict], *, meta: dict, slots: lis
     )
 
 
+def _members(value, field: str, kind: type, what: str):
+    if not isinstance(value, kind):
+        raise limits.refuse(field, f"missing: give {what}" if value is None else f"must be {what}")
+    return value
+
+
+def _plan(raw, origin: str) -> list[Slot]:
+    items = _members(raw, f"{origin}: plan", list, "a list of slots")
+    if len(items) > limits.MAX_SETTINGS * limits.MAX_TRIALS:
+        raise limits.refuse(f"{origin}: plan", f"{len(items)} slots: at most {limits.MAX_SETTINGS * limits.MAX_TRIALS}")
+    slots = []
+    for i, item in enumerate(items):
+        where = f"{origin}: plan[{i}]"
+        item = _members(item, where, dict, "an object with position, setting_hz, trial")
+        top = limits.MAX_SETTINGS * limits.MAX_TRIALS
+        slots.append(
+            Slot(
+                limits.integer(item.get("position"), f"{where}.position", 0, top),
+                limits.spin(item.get("setting_hz"), f"{where}.setting_hz"),
+                limits.integer(item.get("trial"), f"{where}.trial", 1, limits.MAX_TRIALS),
+            )
+        )
+    return slots
+
+
 def import_document(log: ShotLog, doc: dict, *, name: str | None, origin: str) -> Session:
     if not isinstance(doc, dict) or doc.get("format") != FORMAT:
-        raise _bad(origin, f"not a {FORMAT} document (export one with `rig session export NAME --json`)")
-    if not isinstance(doc.get("schema"), int) or doc["schema"] > SCHEMA_VERSION:
-        raise _bad(
+        raise limits.refuse(origin, f"not a {FORMAT} document (export one with `rig session export NAME --json`)")
+    schema = doc.get("schema")
+    if isinstance(schema, int) and not isinstance(schema, bool) and schema > SCHEMA_VERSION:
+        raise limits.refuse(
             origin,
-            f"written by a newer spinrig (schema {doc.get('schema')}, this one reads up to "
-            f"{SCHEMA_VERSION}): upgrade spinrig",
+            f"written by a newer spinrig (schema {schema}, this one reads up to {SCHEMA_VERSION}): upgrade spinrig",
         )
-    try:
-        meta = dict(doc["session"])
-        slots = [Slot(int(p["position"]), float(p["setting_hz"]), int(p["trial"])) for p in doc["plan"]]
-        raw_shots = list(doc["shots"])
-    except (KeyError, TypeError, ValueError) as exc:
-        raise _bad(origin, f"malformed document ({exc})") from None
-    if meta.get("order_mode", "as-given") not in ORDER_MODES:
-        raise _bad(origin, f"order_mode {meta['order_mode']!r} is not one of {', '.join(ORDER_MODES)}")
+    limits.integer(schema, f"{origin}: schema", 1, SCHEMA_VERSION)
+    meta = dict(_members(doc.get("session"), f"{origin}: session", dict, "an object"))
+    raw_shots = _members(doc.get("shots"), f"{origin}: shots", list, "a list of shot records")
+    if len(raw_shots) > limits.MAX_SHOTS:
+        raise limits.refuse(f"{origin}: shots", f"{len(raw_shots)} shots: at most {limits.MAX_SHOTS}")
+    meta["name"] = limits.check_name(meta.get("name") if name is None else name, f"{origin}: session.name")
+    meta["spins"] = limits.spins(meta.get("spins"), f"{origin}: session.spins")
+    meta["trials"] = limits.integer(meta.get("trials"), f"{origin}: session.trials", 1, limits.MAX_TRIALS)
+    meta["order_mode"] = limits.choice(
+        meta.get("order_mode", "as-given"), f"{origin}: session.order_mode", limits.ORDER_MODES
+    )
+    if meta.get("seed") is not None:
+        meta["seed"] = limits.integer(meta["seed"], f"{origin}: session.seed", 0, limits.SEED_MAX)
+    for key, limit in (("source", limits.MAX_WORD), ("note", limits.MAX_NOTE)):
+        limits.text(meta.get(key, ""), f"{origin}: session.{key}", limit)
+    if meta.get("created_at") is not None:
+        limits.timestamp(meta["created_at"], f"{origin}: session.created_at")
+    slots = _plan(doc.get("plan"), origin)
     shots = [_checked_shot(s, f"{origin}: shot {i + 1}") for i, s in enumerate(raw_shots)]
-    return _store(log, name or meta["name"], shots, meta=meta, slots=slots)
+    return _store(log, meta["name"], shots, meta=meta, slots=slots)
 
 
 def import_csv(log: ShotLog, text: str, *, name: str, origin: str) -> Session:
+    name = limits.check_name(name, f"session name (from the file name {Path(origin).name!r}; or give --name NAME)")
     reader = csv.DictReader(io.StringIO(text))
-    if not reader.fieldnames or not {"setting_hz", "trial"} <= set(reader.fieldnames):
-        raise _bad(origin, "a shot CSV needs at least the columns setting_hz, trial, distance_m")
-    shots = [_checked_shot(row, f"{origin}: line {n + 2}") for n, row in enumerate(reader)]
+    try:
+        if not reader.fieldnames or not {"setting_hz", "trial"} <= set(reader.fieldnames):
+            raise limits.refuse(origin, "a shot CSV needs at least the columns setting_hz, trial, distance_m")
+        shots = []
+        for row in reader:
+            where = f"{origin}: line {reader.line_num}"
+            if None in row or None in row.values():
+                raise limits.refuse(where, f"{'more' if None in row else 'fewer'} cells than the header's columns")
+            if len(shots) >= limits.MAX_SHOTS:
+                raise limits.refuse(origin, f"more than {limits.MAX_SHOTS} shots")
+            shots.append(_checked_shot(row, where))
+    except csv.Error as exc:
+        raise limits.refuse(f"{origin}: line {reader.line_num}", f"not CSV ({exc})") from None
     if not shots:
-        raise _bad(origin, "no shots in the file")
+        raise limits.refuse(origin, "no shots in the file")
     spins, trials, slots = plan_from_shots(shots)
-    return _store(
-        log, name, shots, meta={"spins": spins, "trials": trials, "source": f"import:{Path(origin).name}"}, slots=slots
-    )
+    source = f"import:{Path(origin).name}"[: limits.MAX_WORD]
+    return _store(log, name, shots, meta={"spins": spins, "trials": trials, "source": source}, slots=slots)
 
 
 def import_file(log: ShotLog, path: Path, *, name: str | None) -> Session:
     try:
-        text = path.read_text(encoding="utf-8")
-    except (OSError, UnicodeDecodeError) as exc:
-        raise ShotLogError(f"cannot read {path}: {exc}") from None
+        with open(path, "rb") as handle:
+            data = handle.read(limits.MAX_IMPORT_BYTES + 1)
+    except OSError as exc:
+        raise ShotLogError(f"cannot read {path}: {exc.strerror or exc}") from None
+    if len(data) > limits.MAX_IMPORT_BYTES:
+        raise limits.refuse(str(path), f"larger than {limits.MAX_IMPORT_BYTES // 2**20} MiB: not a session file")
+    try:
+        text = data.decode("utf-8")
+    except UnicodeDecodeError as exc:
+        raise limits.refuse(str(path), f"not UTF-8 text ({exc.reason} at byte {exc.start})") from None
     if text.lstrip().startswith("{") or path.suffix.lower() == ".json":
         try:
             doc = json.loads(text)
         except json.JSONDecodeError as exc:
-            raise _bad(str(path), f"invalid JSON ({exc})") from None
+            raise limits.refuse(str(path), f"invalid JSON ({exc})") from None
+        except (ValueError, RecursionError) as exc:  # a 5000-digit number, nesting deeper than Python's stack
+            raise limits.refuse(str(path), f"invalid JSON ({_first_line(exc) or 'nested too deeply'})") from None
         return import_document(log, doc, name=name, origin=str(path))
     return import_csv(log, text, name=name or path.stem, origin=str(path))
+
+
+def _first_line(exc) -> str:
+    return (str(exc).strip().splitlines() or [""])[0]
 
 
 def import_essay(log: ShotLog, name: str) -> Session:

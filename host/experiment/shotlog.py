@@ -16,12 +16,15 @@ Durability rules (why the code looks the way it does):
 
 from __future__ import annotations
 
+import contextlib
+import functools
 import json
 import sqlite3
 from dataclasses import asdict, dataclass, fields
 from pathlib import Path
 
 import spinrig.host.base.folders as folders
+import spinrig.host.experiment.limits as limits
 from spinrig.host.base.clock import iso_utc
 from spinrig.host.base.errors import ShotLogError
 
@@ -271,23 +274,44 @@ class ShotLog:
 
     create=False is for commands that read the log or need a session already in it: a missing
     file raises NoShotLog instead of leaving a new empty log (and folders) behind a typo in --db.
+    readonly=True (implies create=False) opens the file read-only, so listing, showing and
+    reporting work on a read-only mount or a full disk and can never change the file.
     """
 
-    def __init__(self, path: Path | str | None = None, *, create: bool = True):
+    def __init__(self, path: Path | str | None = None, *, create: bool = True, readonly: bool = False):
         self.path = Path(path) if path else default_db_path()
+        self.readonly = readonly
+        create = create and not readonly
+        if self.path.exists() and not self.path.is_file():
+            raise ShotLogError(f"{self.path} is not a shot log (not a regular file): choose a file with --db")
         if not create and not self.path.exists():
             raise NoShotLog(self.path, given=bool(path))
-        self.path.parent.mkdir(parents=True, exist_ok=True)
         try:
-            # isolation_level=None: no implicit transactions; each write opens BEGIN IMMEDIATE.
-            self.db = sqlite3.connect(self.path, isolation_level=None, timeout=10.0)
-        except sqlite3.Error as exc:
-            raise ShotLogError(f"cannot open shot log {self.path}: {exc}") from None
+            if create:
+                self.path.parent.mkdir(parents=True, exist_ok=True)
+            self.db = self._connect(readonly)
+        except (OSError, sqlite3.Error) as exc:
+            raise ShotLogError(f"cannot open shot log {self.path}: {_reason(exc)}") from None
         try:
             self._check_and_migrate()
         except BaseException:
             self.db.close()
             raise
+
+    def _connect(self, readonly: bool) -> sqlite3.Connection:
+        # isolation_level=None: no implicit transactions; each write opens BEGIN IMMEDIATE.
+        if not readonly:
+            return sqlite3.connect(self.path, isolation_level=None, timeout=10.0)
+        uri = self.path.resolve().as_uri()
+        db = sqlite3.connect(f"{uri}?mode=ro", uri=True, isolation_level=None, timeout=10.0)
+        try:
+            db.execute("SELECT COUNT(*) FROM sqlite_master").fetchone()
+        except sqlite3.OperationalError:
+            # a WAL log on a read-only mount whose -shm cannot be made: nothing can change the
+            # file there, so SQLite may read it as immutable
+            db.close()
+            db = sqlite3.connect(f"{uri}?mode=ro&immutable=1", uri=True, isolation_level=None, timeout=10.0)
+        return db
 
     def __enter__(self) -> ShotLog:
         return self
@@ -323,17 +347,63 @@ class ShotLog:
                 f"{self.path} uses shot-log schema v{version}, written by a newer spinrig; "
                 f"this one reads up to v{SCHEMA_VERSION}: upgrade spinrig"
             )
-        db.execute("PRAGMA journal_mode=WAL")
-        db.execute("PRAGMA synchronous=FULL")
+        if version == SCHEMA_VERSION:
+            self._check_schema()
+        elif self.readonly:
+            raise ShotLogError(
+                f"{self.path} uses shot-log schema v{version} and this spinrig reads v{SCHEMA_VERSION}: "
+                f"any command that writes (e.g. `rig session new`) upgrades it, where the file is writable"
+            )
+        if self.readonly:
+            return
         db.execute("PRAGMA foreign_keys=ON")
-        for step in range(version, SCHEMA_VERSION):
-            with self.transaction():
-                MIGRATIONS[step](db)
-                db.execute(f"PRAGMA user_version = {step + 1}")
-                db.execute(f"PRAGMA application_id = {APPLICATION_ID}")
+        if version < SCHEMA_VERSION:
+            try:
+                with self.transaction():  # every step and the final check, or nothing
+                    for step in range(version, SCHEMA_VERSION):
+                        MIGRATIONS[step](db)
+                        db.execute(f"PRAGMA user_version = {step + 1}")
+                    db.execute(f"PRAGMA application_id = {APPLICATION_ID}")
+                    self._check_schema()
+            except sqlite3.DatabaseError as exc:
+                if _write_refused(exc):
+                    raise self._write_error(exc) from None
+                raise self._damaged(f"schema v{version} does not upgrade: {exc}") from None
+        try:
+            db.execute("PRAGMA journal_mode=WAL")
+            db.execute("PRAGMA synchronous=FULL")
+        except sqlite3.DatabaseError as exc:
+            raise self._write_error(exc) from None
+
+    def _check_schema(self) -> None:
+        """Every table and column this spinrig uses is there (a hand-edited or half-copied log is not)."""
+        try:
+            found = _schema_of(self.db)
+        except sqlite3.DatabaseError as exc:
+            raise self._damaged(str(exc)) from None
+        for table, columns in _expected_schema().items():
+            if table not in found:
+                raise self._damaged(f"table {table} is missing")
+            missing = [c for c in columns if c not in found[table]]
+            if missing:
+                raise self._damaged(f"table {table} lacks column(s) {', '.join(missing)}")
+
+    def _write_error(self, exc: sqlite3.Error) -> ShotLogError:
+        """Why a write to the log failed, in words the user can act on."""
+        text = str(exc).lower()
+        if "full" in text:
+            return ShotLogError(f"cannot write to the shot log {self.path}: the disk is full; free space and retry")
+        if "readonly" in text or "read-only" in text:
+            return ShotLogError(
+                f"cannot write to the shot log {self.path}: it is read-only (a read-only mount or file); "
+                "choose a writable one with --db"
+            )
+        if "locked" in text or "busy" in text:
+            return ShotLogError(f"the shot log {self.path} is locked by another process: retry when it is done")
+        return ShotLogError(f"cannot write to the shot log {self.path}: {_reason(exc)}")
 
     def transaction(self):
-        return _Transaction(self.db)
+        return _Transaction(self)
 
     @property
     def schema_version(self) -> int:
@@ -355,6 +425,18 @@ class ShotLog:
         shots: list[dict] = (),
     ) -> Session:
         """A new session with its plan and, when imported, its shots: all or nothing."""
+        limits.check_session(
+            name,
+            slots,
+            spins_hz=spins,
+            trials=trials,
+            order_mode=order_mode,
+            seed=seed,
+            source=source,
+            note=note,
+            created_at=created_at,
+            shots=shots,
+        )
         if self._session_row(name):
             raise SessionExists(name, "choose another name")
         try:
@@ -419,7 +501,13 @@ class ShotLog:
             hint = f"known: {', '.join(known)}" if known else "there are none yet: `rig session new`"
             raise ShotLogError(f"no session named {name!r} ({hint})")
         *head, spins_json = row
-        return Session(*head, spins=tuple(json.loads(spins_json)))
+        try:
+            spins = json.loads(spins_json)
+            if not isinstance(spins, list) or not all(type(s) in (int, float) for s in spins):
+                raise ValueError("not a list of numbers")
+        except (TypeError, ValueError, RecursionError) as exc:
+            raise self._damaged(f"session {name!r} has unreadable spins ({exc})") from None
+        return Session(*head, spins=tuple(spins))
 
     def session_names(self) -> list[str]:
         return [r[0] for r in self.db.execute("SELECT name FROM sessions ORDER BY created_at, id")]
@@ -621,15 +709,56 @@ class ShotLog:
 
 
 class _Transaction:
-    """BEGIN IMMEDIATE ... COMMIT, rolled back on any exception (nothing half-written)."""
+    """BEGIN IMMEDIATE ... COMMIT, rolled back on any exception (nothing half-written); a write
+    the disk or the mount refuses becomes one line saying so."""
 
-    def __init__(self, db: sqlite3.Connection):
-        self.db = db
+    def __init__(self, log: ShotLog):
+        self.log, self.db = log, log.db
 
     def __enter__(self):
-        self.db.execute("BEGIN IMMEDIATE")
+        try:
+            self.db.execute("BEGIN IMMEDIATE")
+        except sqlite3.OperationalError as exc:
+            raise self.log._write_error(exc) from None
         return self.db
 
     def __exit__(self, exc_type, exc, tb):
-        self.db.execute("COMMIT" if exc_type is None else "ROLLBACK")
+        if exc_type is not None:
+            with contextlib.suppress(sqlite3.Error):
+                self.db.execute("ROLLBACK")
+            if isinstance(exc, sqlite3.OperationalError) and _write_refused(exc):
+                raise self.log._write_error(exc) from None
+            return False
+        try:
+            self.db.execute("COMMIT")
+        except sqlite3.OperationalError as exc:
+            with contextlib.suppress(sqlite3.Error):
+                self.db.execute("ROLLBACK")
+            raise self.log._write_error(exc) from None
         return False
+
+
+def _write_refused(exc: sqlite3.Error) -> bool:
+    text = str(exc).lower()
+    return any(word in text for word in ("full", "readonly", "read-only", "locked", "busy", "disk i/o"))
+
+
+def _reason(exc: BaseException) -> str:
+    return getattr(exc, "strerror", None) or str(exc) or type(exc).__name__
+
+
+def _schema_of(db: sqlite3.Connection) -> dict[str, set[str]]:
+    names = [r[0] for r in db.execute("SELECT name FROM sqlite_master WHERE type = 'table'")]
+    return {t: {r[1] for r in db.execute(f'PRAGMA table_info("{t}")')} for t in names}
+
+
+@functools.cache
+def _expected_schema() -> dict[str, set[str]]:
+    """The tables and columns that running every migration on an empty database makes."""
+    db = sqlite3.connect(":memory:", isolation_level=None)
+    try:
+        for migrate in MIGRATIONS:
+            migrate(db)
+        return _schema_of(db)
+    finally:
+        db.close()

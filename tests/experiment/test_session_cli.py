@@ -120,7 +120,7 @@ def test_export_csv_then_import_keeps_the_measurements(xdg, tmp_path):
 @pytest.mark.parametrize(
     "row, fragment",
     [
-        ("4,1,abc", "distance_m = 'abc' is not a number"),
+        ("4,1,abc", "distance_m: 'abc' is not a number"),
         ("4,1,-3.2", "not a distance"),
         ("40,1,3.2", "out of range"),
         ("4,1,", "needs distance_m"),

@@ -184,7 +184,7 @@ def test_a_failing_import_leaves_nothing_half_written(tmp_path):
             log.create_session(
                 "s", slots, spins=[-10.0], trials=1, order_mode="as-given", shots=[good, {**good, "setting_hz": 4.0}]
             )
-        with pytest.raises(ShotLogError, match="inconsistent"):
+        with pytest.raises(ShotLogError, match="plan: 2 slots"):
             log.create_session("s", slots + slots, spins=[-10.0], trials=1, order_mode="as-given")
         assert log.session_names() == []
 

@@ -1,9 +1,28 @@
-"""Plain-text layout shared by every layer: aligned tables and prose fitted to the terminal, counted nouns."""
+"""Plain-text layout shared by every layer: aligned tables and prose fitted to the terminal, counted nouns,
+user text made safe to show."""
 
+import re
 import shutil
 import textwrap
 
 MIN_WRAP = 12  # a column is never wrapped narrower than this: below it every word breaks
+
+# C0/C1 controls (ESC starts CSI/OSC sequences) and the bidi overrides that reorder the screen
+_UNSAFE = re.compile(r"[\x00-\x1f\x7f-\x9f\u202a-\u202e\u2066-\u2069]")
+
+
+def shown(text, keep_newlines=False):
+    """`text` as it may reach a terminal: control characters (ESC, OSC, newlines, bidi overrides)
+    become visible escapes such as \\x1b, so a name or note can never drive the terminal."""
+    text = str(text)
+
+    def escape(match):
+        char = match.group(0)
+        if keep_newlines and char == "\n":
+            return char
+        return f"\\x{ord(char):02x}" if ord(char) < 0x100 else f"\\u{ord(char):04x}"
+
+    return _UNSAFE.sub(escape, text)
 
 
 def plural(count, noun):
@@ -38,7 +57,7 @@ def table(rows, headers, align=None, width=None, optional=()):
     wrapped over their columns; if it still does not fit, the `optional` columns (indices, the
     first to go first) are left out and a last line names them. No line then wraps mid-word.
     """
-    cells = [[str(h) for h in headers]] + [["" if c is None else str(c) for c in row] for row in rows]
+    cells = [[shown(h) for h in headers]] + [["" if c is None else shown(c) for c in row] for row in rows]
     align = list(align or ["<" if i == 0 else ">" for i in range(len(headers))])
     limit = width or terminal_width()
     keep = list(range(len(headers)))

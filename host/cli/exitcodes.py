@@ -28,6 +28,7 @@ from spinrig.host.base.errors import (
     UnsupportedRequest,
     lost_link_line,
 )
+from spinrig.host.base.text import shown
 from spinrig.host.cli.output import end_live_lines
 
 # The documented exit codes (README, `rig --help`).
@@ -210,5 +211,5 @@ def report(exc, verbose=False, stream=None):
     if verbose and not isinstance(exc, (click.ClickException, KeyboardInterrupt, click.Abort, Terminated)):
         traceback.print_exception(exc, file=stream)
     prefix = "" if message.startswith("rig") else "rig: "
-    print(prefix + " ".join(message.split()), file=stream, flush=True)
+    print(prefix + shown(" ".join(message.split())), file=stream, flush=True)
     return code

@@ -253,7 +253,7 @@ def session_list(options, db):
 
     rows = []
     try:
-        with ShotLog(db, create=False) as log:
+        with ShotLog(db, readonly=True) as log:
             for s in log.sessions():
                 p = campaign.progress(log, s)
                 rows.append(
@@ -311,7 +311,7 @@ def session_show(options, name, db):
     """
     from spinrig.host.experiment.session_files import session_document
 
-    with ShotLog(db, create=False) as log:
+    with ShotLog(db, readonly=True) as log:
         s = log.session(name)
         p = campaign.progress(log, s)
         if options.json:
@@ -433,7 +433,7 @@ def session_export(options, name, csv_file, db):
 
     if csv_file is not None and options.json:
         raise click.UsageError("choose one of --csv FILE and --json")
-    with ShotLog(db, create=False) as log:
+    with ShotLog(db, readonly=True) as log:
         s = log.session(name)
         if options.json:
             emit_json(session_document(log, s))
@@ -674,7 +674,7 @@ def report(options, name, sim_options, compare, fmt, as_csv, plot, bundle, title
     if len(chosen) > 1:
         raise click.UsageError(f"choose one output format, not {' and '.join(sorted(chosen))}")
     fmt = chosen.pop() if chosen else "text"
-    with ShotLog(db, create=False) as log:
+    with ShotLog(db, readonly=True) as log:
         s = log.session(name)
         shots = rep.measured_shots(log, s)
         export = _export(log, s) if bundle else None
@@ -729,7 +729,7 @@ def _bundle(folder, s, rows, sim_options, draw, export, db):
 
     if folder.exists() and not folder.is_dir():
         raise errors.BadInput(f"--bundle {folder}: a file of that name exists: give a folder")
-    with ShotLog(db, create=False) as log:
+    with ShotLog(db, readonly=True) as log:
         try:
             result = cal.fit_session(
                 log, s, RIG_FIT, model="slide", aero="stepanek", base_profile="physics", overrides={}
@@ -832,7 +832,7 @@ def calibrate(
             param_hint="'--set'",
         )
     replacing = bool(save_profile) and (user_profile_dir() / f"{save_profile}.toml").exists()
-    with ShotLog(db, create=False) as log:
+    with ShotLog(db, readonly=True) as log:
         s = log.session(name)
         if video_bounce:
             measured = cal.video_constants(log, s)

@@ -257,7 +257,7 @@ def _measurements(session_name, db):
     import spinrig.host.experiment.report as rep
     from spinrig.host.experiment.shotlog import ShotLog
 
-    with ShotLog(db, create=False) as log:
+    with ShotLog(db, readonly=True) as log:
         return rep.summarise(rep.measured_shots(log, log.session(session_name))), f"Session {session_name}"
 
 

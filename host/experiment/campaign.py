@@ -88,30 +88,71 @@ def done_line(name: str, prog: Progress) -> str:
 def run_lock(db_path: Path, session_name: str):
     """One `session run` per session at a time (two would shoot the same slot twice).
 
-    An flock on a file beside the log: the kernel releases it when the holder exits, however it
+    An OS lock on a file beside the log's real path (symlinks resolved, so every name of the
+    same log takes the same lock): the kernel releases it when the holder exits, however it
     exits (kill -9 included), so a crashed run never blocks the next one.
     """
-    import fcntl  # POSIX only: imported here so that every other command runs on Windows too
-
-    path = Path(db_path).with_name(f".{Path(db_path).name}.{session_name}.run-lock")
-    with open(path, "a+") as handle:
-        try:
-            fcntl.flock(handle, fcntl.LOCK_EX | fcntl.LOCK_NB)
-        except BlockingIOError:
+    real = Path(db_path).resolve()
+    path = real.with_name(f".{real.name}.{session_name}.run-lock")
+    try:
+        handle = open(path, "a+")
+    except OSError as exc:
+        raise ShotLogError(f"cannot take the run lock {path}: {exc.strerror or exc}") from None
+    with handle:
+        if not _try_lock(handle):
             handle.seek(0)
-            holder = handle.read().strip() or "?"
+            try:
+                holder = handle.read(20).strip() or "?"
+            except OSError:
+                holder = "?"
             raise ShotLogError(
                 f"session {session_name!r} is being run by another process (pid {holder}): "
                 "finish or quit that run first"
             ) from None
-        handle.seek(0)
-        handle.truncate()
-        handle.write(str(os.getpid()))
-        handle.flush()
         try:
+            handle.seek(0)
+            handle.truncate()
+            handle.write(str(os.getpid()))
+            handle.flush()
             yield
         finally:
-            fcntl.flock(handle, fcntl.LOCK_UN)
+            _unlock(handle)
+
+
+# Windows locks byte ranges and a locked range cannot be read: lock one byte past the pid text.
+_WINDOWS_LOCK_BYTE = 4096
+
+
+def _try_lock(handle) -> bool:
+    """An exclusive, non-blocking lock: flock on POSIX, msvcrt.locking on Windows."""
+    if os.name == "nt":
+        import msvcrt
+
+        handle.seek(_WINDOWS_LOCK_BYTE)
+        try:
+            msvcrt.locking(handle.fileno(), msvcrt.LK_NBLCK, 1)
+        except OSError:
+            return False
+        return True
+    import fcntl
+
+    try:
+        fcntl.flock(handle, fcntl.LOCK_EX | fcntl.LOCK_NB)
+    except BlockingIOError:
+        return False
+    return True
+
+
+def _unlock(handle) -> None:
+    if os.name == "nt":
+        import msvcrt
+
+        handle.seek(_WINDOWS_LOCK_BYTE)
+        msvcrt.locking(handle.fileno(), msvcrt.LK_UNLCK, 1)
+    else:
+        import fcntl
+
+        fcntl.flock(handle, fcntl.LOCK_UN)
 
 
 def _num(value, fmt):
@@ -120,11 +161,12 @@ def _num(value, fmt):
 
 def describe_session(session: Session, prog: Progress, shots: list[ShotRecord]) -> str:
     """`rig session show`: the header, then every record in the order it was made."""
-    from spinrig.host.base.text import plural, table, wrap
+    from spinrig.host.base.text import plural, shown, table, wrap
 
     seeded = f" (seed {session.seed})" if session.seed is not None else ""
     lines = [
-        f"session {session.name}: {session.source}, created {session.created_at[:19].replace('T', ' ')} UTC",
+        f"session {shown(session.name)}: {shown(session.source)}, created "
+        f"{shown(session.created_at[:19].replace('T', ' '))} UTC",
         f"  plan: {plural(len(session.spins), 'setting')} x {plural(session.trials, 'trial')}, "
         f"order {session.order_mode}{seeded}: " + ", ".join(f"{s:g}" for s in session.spins) + " Hz",
         f"  progress: {prog.n_done} of {prog.n_planned} measured, {len(prog.skipped)} skipped, "
@@ -132,9 +174,9 @@ def describe_session(session: Session, prog: Progress, shots: list[ShotRecord]) 
         + (f", {len(prog.firing)} firing unresolved (`rig session run` asks)" if prog.firing else ""),
     ]
     if session.note:
-        lines.append(f"  note: {session.note}")
+        lines.append(f"  note: {shown(session.note)}")
     if not shots:
-        return wrap("\n".join(lines + ["", f"no shots yet: rig session run {session.name}"]))
+        return wrap("\n".join(lines + ["", f"no shots yet: rig session run {shown(session.name)}"]))
     rows = [
         [
             shot.position + 1,

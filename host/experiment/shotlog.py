@@ -19,6 +19,7 @@ from __future__ import annotations
 import contextlib
 import functools
 import json
+import os
 import sqlite3
 from dataclasses import asdict, dataclass, fields
 from pathlib import Path
@@ -289,6 +290,8 @@ class ShotLog:
         try:
             if create:
                 self.path.parent.mkdir(parents=True, exist_ok=True)
+            if not readonly:
+                self._check_writable()
             self.db = self._connect(readonly)
         except (OSError, sqlite3.Error) as exc:
             raise ShotLogError(f"cannot open shot log {self.path}: {_reason(exc)}") from None
@@ -298,6 +301,15 @@ class ShotLog:
             self.db.close()
             raise
 
+    def _check_writable(self) -> None:
+        """A writer needs the file and its folder (SQLite keeps its journal beside the log)."""
+        for place in (self.path, self.path.parent):
+            if place.exists() and not os.access(place, os.W_OK):
+                raise ShotLogError(
+                    f"cannot write to the shot log {self.path}: {place} is read-only (a read-only mount or "
+                    "file); reading commands still work, or choose a writable log with --db"
+                )
+
     def _connect(self, readonly: bool) -> sqlite3.Connection:
         # isolation_level=None: no implicit transactions; each write opens BEGIN IMMEDIATE.
         if not readonly:
@@ -306,11 +318,15 @@ class ShotLog:
         db = sqlite3.connect(f"{uri}?mode=ro", uri=True, isolation_level=None, timeout=10.0)
         try:
             db.execute("SELECT COUNT(*) FROM sqlite_master").fetchone()
-        except sqlite3.OperationalError:
+        except sqlite3.OperationalError as exc:
+            if "unable to open" not in str(exc):
+                return db  # damage: the checks that follow name it
             # a WAL log on a read-only mount whose -shm cannot be made: nothing can change the
             # file there, so SQLite may read it as immutable
             db.close()
             db = sqlite3.connect(f"{uri}?mode=ro&immutable=1", uri=True, isolation_level=None, timeout=10.0)
+        except sqlite3.DatabaseError:
+            pass  # not a database at all: the checks that follow say so
         return db
 
     def __enter__(self) -> ShotLog:
@@ -456,6 +472,7 @@ class ShotLog:
         return self.session(name)
 
     def rename_session(self, session: Session, new_name: str) -> Session:
+        limits.check_name(new_name, "new name")
         if self._session_row(new_name):
             raise SessionExists(new_name, "choose another name")
         with self.transaction():

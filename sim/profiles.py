@@ -103,6 +103,8 @@ def _read(path, source):
         doc = tomllib.loads(path.read_text(encoding="utf-8"))
     except (OSError, UnicodeDecodeError, tomllib.TOMLDecodeError) as exc:
         raise ProfileError(f"cannot read profile {path}: {exc}") from None
+    except RecursionError:
+        raise ProfileError(f"cannot read profile {path}: nested too deeply") from None
     head = doc.get("profile", {})
     try:
         model = head.get("model")
@@ -152,13 +154,19 @@ def profile_document(name, params, *, description, model=None, provenance=None, 
     return doc
 
 
-def save_user_profile(name, params, *, description, model=None, provenance=None, uncertainty=None, correlation=None):
-    """Write NAME.toml into user_profile_dir() atomically (a same-folder temp file, then rename)
-    and return its path. Refuses built-in names; an existing user profile is replaced."""
+def check_new_name(name):
+    """The name a new user profile may take (a file name; not a built-in one), else ProfileError."""
     if name in BUILT_IN:
         raise ProfileError(f"{name!r} is a built-in profile and cannot be overwritten; choose another name")
     if not (isinstance(name, str) and _NAME.match(name)):
         raise ProfileError(f"profile name {name!r}: use letters, digits, '.', '_' or '-' (at most 64)")
+    return name
+
+
+def save_user_profile(name, params, *, description, model=None, provenance=None, uncertainty=None, correlation=None):
+    """Write NAME.toml into user_profile_dir() atomically (a same-folder temp file, then rename)
+    and return its path. Refuses built-in names; an existing user profile is replaced."""
+    check_new_name(name)
     doc = profile_document(
         name,
         params,

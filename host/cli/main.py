@@ -3,6 +3,7 @@
 import importlib
 import logging
 import os
+import signal
 import sys
 from dataclasses import dataclass
 
@@ -79,10 +80,20 @@ class RigGroup(LazyGroup):
         )
         _route_library_logs(verbose)
         try:
-            result = super().main(argv, prog_name or "rig", standalone_mode=False, **extra)
-            code = result if isinstance(result, int) else exitcodes.OK
+            try:
+                result = super().main(argv, prog_name or "rig", standalone_mode=False, **extra)
+                code = result if isinstance(result, int) else exitcodes.OK
+            finally:
+                sys.stdout.flush()  # a closed pipe shows here, not in the interpreter's last flush
         except click.exceptions.Exit as exc:
             code = exc.exit_code
+        except BrokenPipeError:
+            code = _reader_gone()
+        except SystemExit:
+            # click answers EPIPE by wrapping the streams and exiting 1 itself
+            if not isinstance(sys.stdout, click.utils.PacifyFlushWrapper):
+                raise
+            code = _reader_gone()
         except (Exception, KeyboardInterrupt, errors.Terminated) as exc:
             cause = exc.__cause__ if isinstance(exc, click.Abort) and exc.__cause__ else exc
             code = exitcodes.report(cause, verbose=verbose)
@@ -93,6 +104,13 @@ class RigGroup(LazyGroup):
     def __call__(self, argv=None):
         """`main(argv)`: run like the `rig` command and return its exit code (never exits)."""
         return self.main(argv, prog_name="rig", standalone_mode=False)
+
+
+def _reader_gone():
+    """stdout's reader left (`rig table | head -1`): stop quietly with 128 + SIGPIPE, as other tools do."""
+    if not isinstance(sys.stdout, click.utils.PacifyFlushWrapper):
+        sys.stdout = click.utils.PacifyFlushWrapper(sys.stdout)  # the interpreter's last flush stays quiet
+    return 128 + getattr(signal, "SIGPIPE", 13)
 
 
 def _verbose_env():

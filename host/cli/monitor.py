@@ -1,5 +1,6 @@
 """`rig monitor`: live telemetry and events as text, JSON lines, raw frames, and optionally a CSV log."""
 
+import contextlib
 import csv
 import json
 import queue
@@ -7,9 +8,10 @@ import time
 
 import click
 
+import spinrig.host.base.errors as errors
 from spinrig.host.base.units import mhz_to_hz, ms_to_s
 from spinrig.host.cli.main import json_option, pass_options
-from spinrig.host.cli.params import Seconds
+from spinrig.host.cli.params import OutputFile, Seconds
 from spinrig.host.cli.view import live_view, view_option
 
 CSV_COLUMNS = ("t_s", "state", "target_hz", "meas_a_hz", "meas_b_hz", "duty_a_pm", "duty_b_pm", "flags", "faults")
@@ -62,7 +64,7 @@ def event_text(message):
 @click.option(
     "--csv",
     "csv_path",
-    type=click.Path(dir_okay=False, writable=True),
+    type=OutputFile(),
     metavar="FILE",
     help="Also log every telemetry record to FILE (CSV).",
 )
@@ -161,7 +163,8 @@ def _decoded(message):
 
 
 class _csv_writer:
-    """A CSV DictWriter on `path` (flushed per row, so a Ctrl-C loses nothing), or None."""
+    """A CSV DictWriter on `path` (flushed per row, so a Ctrl-C loses nothing), or None; a write
+    the disk refuses (full, a device) stops the monitor with one line."""
 
     def __init__(self, path):
         self.path, self.file = path, None
@@ -169,19 +172,27 @@ class _csv_writer:
     def __enter__(self):
         if not self.path:
             return None
-        self.file = open(self.path, "w", newline="", encoding="utf-8")
+        try:
+            self.file = open(self.path, "w", newline="", encoding="utf-8")
+        except OSError as exc:
+            raise errors.BadInput(f"cannot write {self.path}: {exc.strerror or exc}") from None
         writer = csv.DictWriter(self.file, fieldnames=CSV_COLUMNS)
-        writer.writeheader()
-        file = self.file
+        file, path = self.file, self.path
 
         class Flushing:
             def writerow(self, row):
-                writer.writerow(row)
-                file.flush()
+                try:
+                    writer.writerow(row)
+                    file.flush()
+                except OSError as exc:
+                    raise errors.BadInput(f"cannot write {path}: {exc.strerror or exc}") from None
 
-        return Flushing()
+        flushing = Flushing()
+        flushing.writerow(dict(zip(CSV_COLUMNS, CSV_COLUMNS)))  # the header, checked like any row
+        return flushing
 
     def __exit__(self, *exc):
         if self.file is not None:
-            self.file.close()
+            with contextlib.suppress(OSError):  # a full disk was already reported by the row that hit it
+                self.file.close()
         return False

@@ -1,11 +1,14 @@
 """How `rig` commands print: one JSON value with --json, aligned text otherwise, progress on stderr."""
 
+import contextlib
+import io
 import json
 import os
 import shutil
 import sys
 import time
 import weakref
+from pathlib import Path
 
 import click
 
@@ -15,6 +18,37 @@ from spinrig.host.base.text import plural, table, wrap  # noqa: F401  (re-export
 def emit_json(value):
     """The command's single machine-readable result on stdout."""
     click.echo(json.dumps(value, separators=(", ", ": "), default=_plain))
+
+
+def write_output(path, data):
+    """Write a command's file (bytes or text); a refused write (full disk, a device) is one line, exit 2."""
+    from spinrig.host.base.errors import BadInput
+
+    data = data.encode("utf-8") if isinstance(data, str) else data
+    existed = Path(path).exists()
+    try:
+        with open(path, "wb") as handle:
+            handle.write(data)
+    except OSError as exc:
+        if not existed:
+            with contextlib.suppress(OSError):
+                Path(path).unlink()
+        raise BadInput(f"cannot write {path}: {exc.strerror or exc}") from None
+
+
+def write_plot(path, draw):
+    """`draw(file)` renders a matplotlib figure into memory, then it is written like any output:
+    matplotlib writing the file itself would let a full disk pass unnoticed."""
+    buffer = io.BytesIO()
+    fmt = Path(path).suffix.lstrip(".").lower()
+    try:
+        import matplotlib
+    except ImportError:
+        draw(buffer)  # says how to install the plot extra
+        return
+    with matplotlib.rc_context({"savefig.format": fmt if fmt in ("png", "svg", "pdf") else "png"}):
+        draw(buffer)
+    write_output(path, buffer.getvalue())
 
 
 def _plain(value):

@@ -1,7 +1,9 @@
 """click parameter types of the `rig` CLI: ports, baud rates, durations, session names (each rejects bad input in one
 line), and the command class that takes negative numbers as arguments."""
 
+import contextlib
 import importlib
+import math
 import re
 from pathlib import Path
 
@@ -188,3 +190,51 @@ db_option = click.option(
     show_envvar=True,
     help="Shot log file (default: $XDG_DATA_HOME/spinrig/shots.sqlite3).",
 )
+
+
+class FiniteRange(click.FloatRange):
+    """A FloatRange that also refuses nan and inf (which compare false against any bound)."""
+
+    def convert(self, value, param, ctx):
+        number = super().convert(value, param, ctx)
+        if not math.isfinite(number):
+            self.fail(f"{value!r} is not a finite number", param, ctx)
+        return number
+
+
+class OutputFile(click.ParamType):
+    """A file a command will write: not empty, its folder exists, and it can be created there.
+
+    Checked when the command line is read, before any work starts; the probe leaves nothing
+    behind (an existing file is opened for appending, a new one is created and removed).
+    """
+
+    name = "FILE"
+
+    def __init__(self, allow_dash=False):
+        self.allow_dash = allow_dash
+
+    def convert(self, value, param, ctx):
+        if isinstance(value, Path):
+            return value
+        text = str(value)
+        if not text.strip():
+            self.fail("empty file name: give a file to write", param, ctx)
+        if self.allow_dash and text == "-":
+            return Path("-")
+        path = Path(text)
+        if path.is_dir():
+            self.fail(f"{text} is a folder: give a file name inside it", param, ctx)
+        folder = path.parent
+        if not folder.is_dir():
+            self.fail(f"folder {folder} does not exist: create it first or give another path", param, ctx)
+        existed = path.exists()
+        try:
+            with open(path, "ab" if existed else "xb"):
+                pass
+        except OSError as exc:
+            self.fail(f"cannot write {text}: {exc.strerror or exc}", param, ctx)
+        if not existed:
+            with contextlib.suppress(OSError):
+                path.unlink()
+        return path

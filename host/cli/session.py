@@ -9,11 +9,12 @@ import spinrig.host.experiment.campaign as campaign
 import spinrig.host.experiment.measure as measurement
 from spinrig.host.cli.exitcodes import simulation_errors
 from spinrig.host.cli.main import json_flag, pass_options
-from spinrig.host.cli.output import emit_json, plural, table, wrap
-from spinrig.host.cli.params import SESSION, Seconds, db_option
-from spinrig.host.cli.sim_options import ASSIGNMENT, PROFILE, SpinList, model_options
+from spinrig.host.cli.output import emit_json, plural, table, wrap, write_output, write_plot
+from spinrig.host.cli.params import SESSION, FiniteRange, OutputFile, Seconds, db_option
+from spinrig.host.cli.sim_options import ASSIGNMENT, PROFILE, NewProfileName, SpinList, model_options
 from spinrig.host.cli.video import analysis_options, video_options
 from spinrig.host.cli.view import ViewAddress, live_view, view_option
+from spinrig.host.experiment.limits import SEED_MAX
 from spinrig.host.experiment.shotlog import ShotLog
 from spinrig.sim.aero import AERO, DEFAULT_AERO
 from spinrig.sim.fitting import RIG_FIT
@@ -56,6 +57,15 @@ class ParameterList(click.ParamType):
         return names
 
 
+# Video measurements: bounds wide enough for any camera and ruler, narrow enough that every
+# result is a finite number
+FRAMES = FiniteRange(min=0.1, max=1e6)
+FPS = FiniteRange(min=1, max=1e7)
+PIXELS = FiniteRange(min=0, max=1e7)
+RULER_PIXELS = FiniteRange(min=0.1, max=1e7)
+RULER_M = FiniteRange(min=1e-4, max=100)
+
+
 # ------------------------------------------------------------------------------ session group
 
 
@@ -89,7 +99,12 @@ def session():
     show_default=True,
     help="as-given: each setting's trials back to back; random: every round in a shuffled order.",
 )
-@click.option("--seed", type=int, default=None, help="Seed of the random order (default: drawn and stored).")
+@click.option(
+    "--seed",
+    type=click.IntRange(0, SEED_MAX),
+    default=None,
+    help="Seed of the random order (default: drawn and stored).",
+)
 @click.option("--note", default="", help="Free text kept with the session (ball, court, pressure ...).")
 @db_option
 @pass_options
@@ -134,14 +149,14 @@ def session_new(options, name, spins, trials, order, seed, note, db):
 )
 @click.option(
     "--fps",
-    type=click.FloatRange(min=0, min_open=True),
+    type=FPS,
     default=measurement.DEFAULT_FPS,
     show_default=True,
     help="Frame rate behind frames:N spin entries.",
 )
 @click.option(
     "--ruler-m",
-    type=click.FloatRange(min=0, min_open=True),
+    type=RULER_M,
     default=measurement.DEFAULT_RULER_M,
     show_default=True,
     help="Length of the ruler mark behind px:P/ruler:R distance entries.",
@@ -413,7 +428,7 @@ def session_delete(options, name, force, yes, db):
 @click.option(
     "--csv",
     "csv_file",
-    type=click.Path(dir_okay=False, allow_dash=True, path_type=Path),
+    type=OutputFile(allow_dash=True),
     help="Write the shots as CSV to FILE ('-' for stdout).",
 )
 @json_option
@@ -442,7 +457,7 @@ def session_export(options, name, csv_file, db):
     if csv_file is None or str(csv_file) == "-":
         click.echo(text, nl=False)
     else:
-        csv_file.write_text(text, encoding="utf-8")
+        write_output(csv_file, text)
         click.echo(f"wrote {text.count(chr(10)) - 1} shots of {name} to {csv_file}", err=True)
 
 
@@ -507,12 +522,12 @@ def measure():
 @click.option(
     "--frames",
     required=True,
-    type=click.FloatRange(min=0, min_open=True),
+    type=FRAMES,
     help="Frames one revolution takes (one quarter turn with --per quarter).",
 )
 @click.option(
     "--fps",
-    type=click.FloatRange(min=0, min_open=True),
+    type=FPS,
     default=measurement.DEFAULT_FPS,
     show_default=True,
     help="Frame rate of the video.",
@@ -549,16 +564,16 @@ def measure_spin(options, frames, fps, per, backspin):
 
 
 @measure.command("distance")
-@click.option("--pixels", required=True, type=click.FloatRange(min=0), help="The distance in the video, in pixels.")
+@click.option("--pixels", required=True, type=PIXELS, help="The distance in the video, in pixels.")
 @click.option(
     "--ruler-pixels",
     required=True,
-    type=click.FloatRange(min=0, min_open=True),
+    type=RULER_PIXELS,
     help="The ruler's reference mark in the same frame, in pixels.",
 )
 @click.option(
     "--ruler-m",
-    type=click.FloatRange(min=0, min_open=True),
+    type=RULER_M,
     default=measurement.DEFAULT_RULER_M,
     show_default=True,
     help="The real length of that reference mark, in m.",
@@ -634,7 +649,7 @@ REPORT_FORMATS = ("text", "md", "latex", "csv", "json")
 @json_option
 @click.option(
     "--plot",
-    type=click.Path(dir_okay=False, writable=True, path_type=Path),
+    type=OutputFile(),
     metavar="FILE.png|FILE.pdf",
     help="Draw the essay's Graph 4 for this session: shots, means with error bars, model curves.",
 )
@@ -691,7 +706,7 @@ def report(options, name, sim_options, compare, fmt, as_csv, plot, bundle, title
             return rep.plot_graph4(path, s, rows, shots, curves, title=title, size=size, dpi=dpi)
 
         if plot:
-            draw(plot)
+            write_plot(plot, draw)
         if bundle:
             written = _bundle(bundle, s, rows, sim_options, draw, export, db)
     table_title = (
@@ -795,7 +810,12 @@ def _bundle(folder, s, rows, sim_options, draw, export, db):
     is_flag=True,
     help="Hold e_y and mu at the values the session's videos measured (rig session measure).",
 )
-@click.option("--save-profile", metavar="PROFILE", help="Save the fit as a user profile for --profile PROFILE.")
+@click.option(
+    "--save-profile",
+    type=NewProfileName(),
+    metavar="PROFILE",
+    help="Save the fit as a user profile for --profile PROFILE.",
+)
 @click.option("--description", help="Description stored in the saved profile.")
 @json_option
 @db_option
@@ -819,19 +839,15 @@ def calibrate(
       rig calibrate sweep --video-bounce                  e_y and mu as the videos measured them
     """
     import spinrig.host.experiment.calibrate as cal
-    from spinrig.sim.profiles import BUILT_IN, user_profile_dir
+    from spinrig.sim.profiles import user_profile_dir
 
-    if save_profile in BUILT_IN:
-        raise click.BadParameter(
-            f"{save_profile!r} is a built-in profile: choose another name", param_hint="'--save-profile'"
-        )
     held = sorted(set(fit_names) & {name for name, _ in assignments})
     if held:
         raise click.BadParameter(
             f"{', '.join(held)} cannot be both fitted (--fit) and held (--set): drop it from one of them",
             param_hint="'--set'",
         )
-    replacing = bool(save_profile) and (user_profile_dir() / f"{save_profile}.toml").exists()
+    replacing = save_profile is not None and (user_profile_dir() / f"{save_profile}.toml").exists()
     with ShotLog(db, readonly=True) as log:
         s = log.session(name)
         if video_bounce:
@@ -845,7 +861,7 @@ def calibrate(
                 log, s, fit_names, model=model, aero=aero, base_profile=base_profile, overrides=dict(assignments)
             )
     saved = None
-    if save_profile:
+    if save_profile is not None:
         with simulation_errors():
             saved = cal.save_profile(save_profile, s, result, description)
     if options.json:

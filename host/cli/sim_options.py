@@ -18,7 +18,7 @@ from spinrig.host.device.replies import SPIN_LIMIT_HZ
 from spinrig.sim import params as P
 from spinrig.sim.aero import AERO, DEFAULT_AERO
 from spinrig.sim.options import SimOptions
-from spinrig.sim.profiles import DEFAULT_PROFILE, MODELS, ProfileError, list_profiles, load_profile
+from spinrig.sim.profiles import DEFAULT_PROFILE, MODELS, ProfileError, check_new_name, list_profiles, load_profile
 
 
 def _number(text):
@@ -129,6 +129,18 @@ class ProfileName(click.ParamType):
         from click.shell_completion import CompletionItem
 
         return [CompletionItem(name) for name in list_profiles() if name.startswith(incomplete)]
+
+
+class NewProfileName(click.ParamType):
+    """A name to save a user profile under: a file name, not a built-in profile's."""
+
+    name = "PROFILE"
+
+    def convert(self, value, param, ctx):
+        try:
+            return check_new_name(value)
+        except ProfileError as exc:
+            self.fail(str(exc), param, ctx)
 
 
 SPIN_HZ = SpinHz()

@@ -10,7 +10,8 @@ import click
 from spinrig.host.base.text import wrap
 from spinrig.host.cli.exitcodes import simulation_errors
 from spinrig.host.cli.main import json_flag, pass_options
-from spinrig.host.cli.params import SESSION, SignedArgsCommand, db_option
+from spinrig.host.cli.output import write_plot
+from spinrig.host.cli.params import SESSION, FiniteRange, OutputFile, SignedArgsCommand, db_option
 from spinrig.host.cli.sim_options import DISTANCE_M, SPIN_HZ, SpinList, model_options
 from spinrig.host.device.replies import SPIN_LIMIT_HZ
 from spinrig.sim.aero import DEFAULT_AERO
@@ -53,7 +54,7 @@ def _spread_text(u):
 @json_flag("Print one JSON object (a list of them for several spins).")
 @click.option(
     "--plot",
-    type=click.Path(dir_okay=False, writable=True),
+    type=OutputFile(),
     metavar="FILE.png",
     help="Also draw the flight into a PNG (or PDF); several spins share one figure.",
 )
@@ -79,7 +80,7 @@ def predict(options, spins, sim_options, method, samples, seed, plot):
         if plot:
             from spinrig.sim.plots import plot_trajectory
 
-            plot_trajectory(results, plot, spread=spreads if method else None)
+            write_plot(plot, lambda file: plot_trajectory(results, file, spread=spreads if method else None))
     if options.json:
         docs = []
         for result, spread in zip(results, spreads):
@@ -159,7 +160,9 @@ def _emit(rows, flat, as_json, as_csv, text):
 @click.command(cls=SignedArgsCommand)
 @click.option("--from", "start", type=SPIN_HZ, default=-SPIN_LIMIT_HZ, show_default=True, help="First spin (Hz).")
 @click.option("--to", "stop", type=SPIN_HZ, default=SPIN_LIMIT_HZ, show_default=True, help="Last spin (Hz).")
-@click.option("--step", type=click.FloatRange(min=0.01), default=2.0, show_default=True, help="Spin step (Hz).")
+@click.option(
+    "--step", type=FiniteRange(min=0.01, max=2 * SPIN_LIMIT_HZ), default=2.0, show_default=True, help="Spin step (Hz)."
+)
 @model_options
 @click.option(
     "--measured",
@@ -178,7 +181,7 @@ def _emit(rows, flat, as_json, as_csv, text):
 @json_flag("Print one JSON list.")
 @click.option(
     "--plot",
-    type=click.Path(dir_okay=False, writable=True),
+    type=OutputFile(),
     metavar="FILE.png",
     help="Draw distance vs spin (with --measured: the essay's Graph 4 with every model).",
 )
@@ -208,9 +211,8 @@ def table(options, start, stop, step, sim_options, measured, session_name, db, m
             rows, text = _model_rows(_spins(start, stop, step), sim_options, method)
             flat = rows
         if plot:
-            _plot_table(
-                plot, start, stop, sim_options, means, whose, band=_band(rows, method) if not measured else None
-            )
+            band = _band(rows, method) if not measured else None
+            write_plot(plot, lambda file: _plot_table(file, start, stop, sim_options, means, whose, band=band))
     _emit(rows, flat, as_json, as_csv, text)
     if plot and not as_json:
         click.echo(f"plot: {plot}", err=as_csv)

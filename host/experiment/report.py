@@ -18,7 +18,6 @@ from __future__ import annotations
 import math
 from dataclasses import asdict, dataclass
 from decimal import ROUND_HALF_UP, Decimal
-from pathlib import Path
 
 from spinrig.host.base.errors import ShotLogError
 from spinrig.host.base.text import plural
@@ -286,7 +285,7 @@ def plot_graph4(
     title=None,
     size=None,
     dpi=None,
-) -> Path:
+) -> None:
     """The essay's Graph 4 for a session (spinrig.sim.plots draws it): every shot (faint), each
     setting's mean with its (max - min)/2 error bars, one curve per (label, SimOptions), the
     first model's spread shaded, a residual panel, and a caption saying what the bars are."""
@@ -310,4 +309,3 @@ def plot_graph4(
         size=size or (10, 7),
         dpi=dpi or 130,
     )
-    return Path(path)

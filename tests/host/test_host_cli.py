@@ -110,9 +110,9 @@ def test_an_env_var_is_named_in_an_error_only_when_the_value_came_from_it(rig):
 @pytest.mark.parametrize(
     "args,words",
     [
-        (["table", "--step", "0"], "Invalid value for '--step': 0.0 must be at least 0.01 (see `"),
+        (["table", "--step", "0"], "Invalid value for '--step': 0.0 must be between 0.01 and 32.0 (see `"),
         (["session", "new", "x", "--spins", "1", "--trials", "0"], "0 must be between 1 and 100 (see"),
-        (["measure", "spin", "--frames", "0"], "0.0 must be above 0 (see"),
+        (["measure", "spin", "--frames", "0"], "0.0 must be between 0.1 and 1000000.0 (see"),
         (["spin"], "Missing argument 'HZ' (see `"),
     ],
 )

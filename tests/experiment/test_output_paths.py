@@ -28,8 +28,9 @@ def essay_session(xdg):
         ("table", "--plot"),
         ("report", "essay", "--plot"),
         ("session", "export", "essay", "--csv"),
+        ("--port", "/nonexistent/tty", "monitor", "--csv"),  # refused before the port is tried
     ],
-    ids=lambda c: c[0] if c[0] != "session" else "export",
+    ids=["predict", "table", "report", "export", "monitor"],
 )
 def test_an_output_path_that_cannot_be_written_is_refused_before_any_work(essay_session, target, command):
     line = one_line_error(rig(*command, target), 2)
@@ -49,6 +50,12 @@ def test_an_output_path_that_cannot_be_written_is_refused_before_any_work(essay_
 def test_a_full_device_is_reported_not_claimed_written(essay_session, command):
     line = one_line_error(rig(*command, "/dev/full"), 2)
     assert "cannot write /dev/full: No space left on device" in line
+
+
+@pytest.mark.emulator
+def test_monitor_logging_to_a_full_device_stops_with_one_line(xdg, firmware_elf):
+    result = rig("--port", "emu://", "monitor", "--csv", "/dev/full", "--duration", "3")
+    assert "cannot write /dev/full: No space left on device" in one_line_error(result, 2)
 
 
 def test_a_checked_output_path_that_is_refused_leaves_no_file(essay_session, tmp_path):

@@ -13,6 +13,14 @@ BAD_OUTPUTS = {
     ".": "is a folder",
 }
 
+# the commands that write a file named on their command line (monitor's needs a rig)
+WRITERS = {
+    "predict": ("predict", "3", "--plot"),
+    "table": ("table", "--plot"),
+    "report": ("report", "essay", "--plot"),
+    "export": ("session", "export", "essay", "--csv"),
+}
+
 
 @pytest.fixture
 def essay_session(xdg):
@@ -23,30 +31,16 @@ def essay_session(xdg):
 @pytest.mark.parametrize("target", BAD_OUTPUTS, ids=list(BAD_OUTPUTS))
 @pytest.mark.parametrize(
     "command",
-    [
-        ("predict", "3", "--plot"),
-        ("table", "--plot"),
-        ("report", "essay", "--plot"),
-        ("session", "export", "essay", "--csv"),
-        ("--port", "/nonexistent/tty", "monitor", "--csv"),  # refused before the port is tried
-    ],
-    ids=["predict", "table", "report", "export", "monitor"],
+    # monitor's file is refused before its port is tried
+    [*WRITERS.values(), ("--port", "/nonexistent/tty", "monitor", "--csv")],
+    ids=[*WRITERS, "monitor"],
 )
 def test_an_output_path_that_cannot_be_written_is_refused_before_any_work(essay_session, target, command):
     line = one_line_error(rig(*command, target), 2)
     assert BAD_OUTPUTS[target] in line, line
 
 
-@pytest.mark.parametrize(
-    "command",
-    [
-        ("predict", "3", "--plot"),
-        ("table", "--plot"),
-        ("report", "essay", "--plot"),
-        ("session", "export", "essay", "--csv"),
-    ],
-    ids=lambda c: c[0] if c[0] != "session" else "export",
-)
+@pytest.mark.parametrize("command", WRITERS.values(), ids=list(WRITERS))
 def test_a_full_device_is_reported_not_claimed_written(essay_session, command):
     line = one_line_error(rig(*command, "/dev/full"), 2)
     assert "cannot write /dev/full: No space left on device" in line

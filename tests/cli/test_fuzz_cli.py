@@ -15,6 +15,8 @@ import json
 import os
 import shutil
 import sys
+import tempfile
+from pathlib import Path
 
 import click
 import pytest
@@ -171,8 +173,17 @@ ARGVS = st.one_of(
 
 @pytest.fixture(scope="module")
 def seed_folder(tmp_path_factory):
-    """A folder with a shot log holding session s1 (two settings, one measured shot) and a profile."""
-    folder = tmp_path_factory.mktemp("fuzz-seed")
+    """A folder with a shot log holding session s1 (two settings x two trials) and two files to import.
+
+    In memory where the OS offers it (/dev/shm): the log's fsyncs then cost nothing, and ten
+    thousand runs take seconds of disk time instead of minutes on a busy machine."""
+    memory = Path("/dev/shm")
+    if memory.is_dir() and os.access(memory, os.W_OK):
+        base = Path(tempfile.mkdtemp(prefix="rig-fuzz-", dir=memory))
+        folder = base / "seed"
+        folder.mkdir()
+    else:
+        base, folder = None, tmp_path_factory.mktemp("fuzz-seed")
     with _inside(folder):
         assert main(["session", "new", "s1", "--spins", "-4,4", "--trials", "2"]) == 0
         doc = {
@@ -184,7 +195,9 @@ def seed_folder(tmp_path_factory):
         }
         (folder / "doc.json").write_text(json.dumps(doc))
         (folder / "doc.csv").write_text("setting_hz,trial,distance_m\n4,1,3.1\n")
-    return folder
+    yield folder
+    if base is not None:
+        shutil.rmtree(base, ignore_errors=True)
 
 
 def _tree(folder):

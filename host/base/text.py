@@ -70,7 +70,8 @@ def table(rows, headers, align=None, width=None, optional=()):
     widths = _fit(cells, keep, align, limit, headings=True)
     lines = []
     for n, row in enumerate(cells):
-        parts = [textwrap.wrap(row[i], w, break_on_hyphens=False) or [""] for i, w in zip(keep, widths)]
+        # a column empty in every row has width 0, which textwrap refuses: it has nothing to wrap
+        parts = [(textwrap.wrap(row[i], w, break_on_hyphens=False) if w else []) or [""] for i, w in zip(keep, widths)]
         for k in range(max(len(p) for p in parts)):
             line = "  ".join(f"{(p[k] if k < len(p) else ''):{align[i]}{w}}" for p, i, w in zip(parts, keep, widths))
             lines.append(line.rstrip())

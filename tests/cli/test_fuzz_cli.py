@@ -141,6 +141,8 @@ def _arguments(command):
     """Strategy: a list of tokens mixing the command's options (with values) and positionals."""
     pieces = [VALUES.map(lambda v: [v])]
     for param in command.params:
+        if param.name == "verbose":  # -v prints the traceback behind an error by design
+            continue
         if isinstance(param, click.Option):
             names = st.sampled_from(param.opts + param.secondary_opts)
             if param.is_flag or param.count:

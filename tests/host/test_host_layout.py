@@ -139,3 +139,14 @@ def test_a_command_with_its_own_option_of_that_name_keeps_it(rig):
     ports = [p for p in flash.params if "--port" in getattr(p, "opts", ())]
     assert len(ports) == 1 and not ports[0].hidden
     assert "flash" in COMMANDS
+
+
+def test_a_column_empty_in_every_row_fits_a_narrow_terminal():
+    rows = [["", "/dev/ttyS0", "n/a " * 12, "PNP0501"], ["", "/dev/ttyS1", "n/a", "PNP0501"]]
+    lines = table(rows, ["", "device", "what", "hardware id"], align=["<"] * 4, width=40).splitlines()
+    assert max(len(line) for line in lines) <= 40 and "/dev/ttyS1" in lines[-1]
+
+
+def test_control_characters_in_a_cell_are_shown_escaped():
+    text = table([["a\x1b[2Jb", "\u202eevil"]], ["name", "note"], align=["<", "<"])
+    assert "\x1b" not in text and "\u202e" not in text and "a\\x1b[2Jb" in text and "\\u202eevil" in text

@@ -11,18 +11,15 @@ MIN_WRAP = 12  # a column is never wrapped narrower than this: below it every wo
 _UNSAFE = re.compile(r"[\x00-\x1f\x7f-\x9f\u202a-\u202e\u2066-\u2069]")
 
 
-def shown(text, keep_newlines=False):
+def shown(text):
     """`text` as it may reach a terminal: control characters (ESC, OSC, newlines, bidi overrides)
     become visible escapes such as \\x1b, so a name or note can never drive the terminal."""
-    text = str(text)
 
     def escape(match):
-        char = match.group(0)
-        if keep_newlines and char == "\n":
-            return char
-        return f"\\x{ord(char):02x}" if ord(char) < 0x100 else f"\\u{ord(char):04x}"
+        code = ord(match.group(0))
+        return f"\\x{code:02x}" if code < 0x100 else f"\\u{code:04x}"
 
-    return _UNSAFE.sub(escape, text)
+    return _UNSAFE.sub(escape, str(text))
 
 
 def plural(count, noun):

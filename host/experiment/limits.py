@@ -125,7 +125,7 @@ def check_session(name, slots, *, spins_hz, trials, order_mode, seed, source, no
     """Everything a new session brings into the log, checked before anything is stored."""
     check_name(name)
     spins_hz = spins(spins_hz)
-    integer(trials, "trials", 1, MAX_TRIALS)
+    trials = integer(trials, "trials", 1, MAX_TRIALS)
     choice(order_mode, "order_mode", ORDER_MODES)
     if seed is not None:
         integer(seed, "seed", 0, SEED_MAX)
@@ -136,9 +136,8 @@ def check_session(name, slots, *, spins_hz, trials, order_mode, seed, source, no
     expected = {(s, t) for s in spins_hz for t in range(1, trials + 1)}
     if len(slots) != len(expected):
         raise refuse("plan", f"{len(slots)} slots for {len(spins_hz)} settings x {trials} trials: give every one once")
-    if sorted(s.position for s in slots) != list(range(len(slots))) or {(s.setting_hz, s.trial) for s in slots} != (
-        expected
-    ):
+    positions = sorted(s.position for s in slots)
+    if positions != list(range(len(slots))) or {(s.setting_hz, s.trial) for s in slots} != expected:
         raise refuse("plan", "positions must run 0..N-1 over every setting and trial exactly once")
     if len(shots) > MAX_SHOTS:
         raise refuse("shots", f"{len(shots)} shots: at most {MAX_SHOTS}")

@@ -81,8 +81,8 @@ def _number(text: str, what: str) -> float:
 
 
 _DISTANCE_UNITS = {"": 1.0, "m": 1.0, "cm": 0.01, "mm": 0.001}
-_PIXELS = re.compile(r"px:([^/]+)/ruler:(.+)")
-_UNIT = re.compile(r"(.*?)(cm|mm|m)?")
+_PIXELS = re.compile(r"px:([^/]+)/ruler:(.+)", re.S)
+_UNIT = re.compile(r"(.*?)(cm|mm|m)?", re.S)
 
 
 def parse_distance(text: str, *, ruler_m: float = DEFAULT_RULER_M, what: str = "distance") -> float:
@@ -125,7 +125,7 @@ def video_entry(text: str):
 
 _FRAMES = re.compile(r"frames:([^x]+)(?:x(.+))?")
 _RATIO = re.compile(r"([^/]+)/([^/]+)")
-_HZ = re.compile(r"(.*?)(hz)?")
+_HZ = re.compile(r"(.*?)(hz)?", re.S)
 
 
 def parse_spin(text: str, *, setting_hz: float, fps: float = DEFAULT_FPS) -> float:

@@ -285,10 +285,10 @@ def plot_graph4(
     title=None,
     size=None,
     dpi=None,
-) -> None:
+):
     """The essay's Graph 4 for a session (spinrig.sim.plots draws it): every shot (faint), each
     setting's mean with its (max - min)/2 error bars, one curve per (label, SimOptions), the
-    first model's spread shaded, a residual panel, and a caption saying what the bars are."""
+    first model's spread shaded, a residual panel, and a caption saying what the bars are. Returns `path` (a file name or an open binary file)."""
     import numpy as np
 
     from spinrig.sim.plots import plot_graph4 as draw
@@ -309,3 +309,4 @@ def plot_graph4(
         size=size or (10, 7),
         dpi=dpi or 130,
     )
+    return path

@@ -75,6 +75,7 @@ def test_the_plot_is_written_where_asked(essay_session, tmp_path):
         (("measure", "distance", "--pixels", "inf", "--ruler-pixels", "45"), "--pixels"),
         (("measure", "distance", "--pixels", "100", "--ruler-pixels", "1e-320"), "--ruler-pixels"),
         (("measure", "distance", "--pixels", "100", "--ruler-pixels", "45", "--ruler-m", "nan"), "--ruler-m"),
+        (("aim", "new\nline"), "is not a number"),
         (("table", "--step", "inf"), "--step"),
         (("table", "--step", "nan"), "not a finite number"),
         (("session", "new", "s", "--spins", "4", "--order", "random", "--seed", "1" + "0" * 26), "--seed"),

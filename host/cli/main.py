@@ -80,6 +80,8 @@ class RigGroup(LazyGroup):
         )
         _route_library_logs(verbose)
         try:
+            if any("\x00" in str(a) for a in argv):  # no shell passes one; a path with it cannot exist
+                raise errors.BadInput("an argument holds a NUL byte: no name or value may contain one")
             try:
                 result = super().main(argv, prog_name or "rig", standalone_mode=False, **extra)
                 code = result if isinstance(result, int) else exitcodes.OK

@@ -283,6 +283,12 @@ class ShotLog:
         self.path = Path(path) if path else default_db_path()
         self.readonly = readonly
         create = create and not readonly
+        try:
+            self.path.stat()
+        except FileNotFoundError:
+            pass
+        except OSError as exc:  # a name too long, a folder that is a file ...
+            raise ShotLogError(f"cannot open shot log {self.path}: {_reason(exc)}: choose another with --db") from None
         if self.path.exists() and not self.path.is_file():
             raise ShotLogError(f"{self.path} is not a shot log (not a regular file): choose a file with --db")
         if not create and not self.path.exists():

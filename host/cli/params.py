@@ -223,6 +223,12 @@ class OutputFile(click.ParamType):
         if self.allow_dash and text == "-":
             return Path("-")
         path = Path(text)
+        try:
+            path.stat()
+        except FileNotFoundError:
+            pass
+        except OSError as exc:  # a name too long, a folder that is a file ...
+            self.fail(f"cannot write {text}: {exc.strerror or exc}", param, ctx)
         if path.is_dir():
             self.fail(f"{text} is a folder: give a file name inside it", param, ctx)
         folder = path.parent

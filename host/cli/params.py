@@ -82,7 +82,6 @@ class FiniteRange(click.FloatRange):
     """click's FloatRange that also refuses nan and inf (which compare as inside any range)."""
 
     def convert(self, value, param, ctx):
-        import math
 
         number = super().convert(value, param, ctx)
         if not math.isfinite(number):
@@ -190,16 +189,6 @@ db_option = click.option(
     show_envvar=True,
     help="Shot log file (default: $XDG_DATA_HOME/spinrig/shots.sqlite3).",
 )
-
-
-class FiniteRange(click.FloatRange):
-    """A FloatRange that also refuses nan and inf (which compare false against any bound)."""
-
-    def convert(self, value, param, ctx):
-        number = super().convert(value, param, ctx)
-        if not math.isfinite(number):
-            self.fail(f"{value!r} is not a finite number", param, ctx)
-        return number
 
 
 class OutputFile(click.ParamType):

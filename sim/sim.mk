@@ -2,7 +2,7 @@
 .PHONY: bench-sim sim-profile
 
 bench-sim: setup
-	@$(PY) -m spinrig.sim.bench
+	@$(PY) tests/sim/bench_sim.py
 
 # Regenerate the built-in `rig` profile (sim/data/rig.toml) from the essay's measurements.
 sim-profile: setup

@@ -747,7 +747,7 @@ def _bundle(folder, s, rows, sim_options, draw, export, db):
     with ShotLog(db, readonly=True) as log:
         try:
             result = cal.fit_session(
-                log, s, RIG_FIT, model="slide", aero="stepanek", base_profile="physics", overrides={}
+                log, s, RIG_FIT, model="slide", aero=DEFAULT_AERO, base_profile="physics", overrides={}
             )
             calibration = cal.as_text(s, result), cal.as_record(s, result)
         except FitError as exc:

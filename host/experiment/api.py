@@ -20,6 +20,7 @@ from pathlib import Path
 from spinrig.host.experiment import report
 from spinrig.host.experiment.report import SettingSummary
 from spinrig.host.experiment.shotlog import Session, ShotLog, ShotRecord
+from spinrig.sim.aero import DEFAULT_AERO
 from spinrig.sim.options import SimOptions
 
 __all__ = ["Log", "Session", "SettingSummary", "ShotRecord", "open_log"]
@@ -59,7 +60,7 @@ class Log:
         session = self._log.session(name)
         return self._log.shots(session) if everything else self._log.shots(session, statuses=("ok",))
 
-    def table4(self, name: str, model: str | None = None, profile: str = "rig", aero: str = "stepanek", **params):
+    def table4(self, name: str, model: str | None = None, profile: str = "rig", aero: str = DEFAULT_AERO, **params):
         """`rig report NAME`'s rows: per setting n, mean spin and distance, (max - min)/2, sample sd,
         the model at the mean measured spin and the residual (SettingSummary, unrounded)."""
         shots = report.measured_shots(self._log, self._log.session(name))

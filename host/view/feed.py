@@ -2,18 +2,14 @@
 
 import math
 import time
-from datetime import datetime, timezone
 
+from spinrig.host.base.clock import iso_utc as clock
+from spinrig.host.base.units import MHZ_PER_HZ as MHZ
 from spinrig.host.device.observer import RigObserver
 from spinrig.host.device.replies import Status
 
-MHZ = 1000.0
 STATE_HISTORY = 8  # the last transitions shown under the state
 PATH_POINTS = 160  # a flight picture needs no more points than this
-
-
-def clock(epoch_s):
-    return datetime.fromtimestamp(epoch_s, timezone.utc).isoformat(timespec="milliseconds").replace("+00:00", "Z")
 
 
 def finite(value, places=4):

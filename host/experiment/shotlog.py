@@ -555,16 +555,10 @@ class ShotLog:
         return [ShotRecord(*r) for r in rows]
 
     # -- writes, one transaction each ------------------------------------------------------
-    def _cannot_write(self, exc: sqlite3.Error, consequence: str) -> ShotLogError:
-        """One line naming why a write failed (full, read-only, locked) and what it means."""
-        text = str(exc)
-        reason = {
-            "database or disk is full": "the disk is full",
-            "attempt to write a readonly database": "it is read-only",
-            "database is locked": "another process holds it locked",
-            "disk I/O error": "a disk I/O error (full or failing disk?)",
-        }.get(text, text)
-        return ShotLogError(f"cannot write the shot log {self.path}: {reason}: {consequence}")
+    def _cannot_write(self, exc: Exception, consequence: str) -> ShotLogError:
+        """The one line of a refused write (full, read-only, locked) and what it means for the shot."""
+        reason = exc if isinstance(exc, ShotLogError) else self._write_error(exc)
+        return ShotLogError(f"{reason}: {consequence}")
 
     def _insert_shot(self, session: Session, slot: Slot, **values) -> int:
         values.setdefault("recorded_at", iso_utc())
@@ -584,7 +578,7 @@ class ShotLog:
                 changed = self.db.execute(
                     f"UPDATE shots SET {sets} WHERE id = ? AND status = 'firing'", (*values.values(), shot_id)
                 ).rowcount
-        except sqlite3.Error as exc:
+        except (sqlite3.Error, ShotLogError) as exc:
             raise self._cannot_write(
                 exc, f"shot record {shot_id} stays 'firing': the next `rig session run` asks whether the ball flew"
             ) from None
@@ -613,7 +607,7 @@ class ShotLog:
                 motor_b_hz=motor_b_hz,
                 predicted_m=predicted_m,
             )
-        except sqlite3.Error as exc:
+        except (sqlite3.Error, ShotLogError) as exc:
             raise self._cannot_write(exc, "nothing was fired") from None
 
     def record_shot(

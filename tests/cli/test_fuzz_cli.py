@@ -282,7 +282,9 @@ def check_outcome(argv, code, stdout, stderr, changed):
     assert code in DOCUMENTED_EXITS, (argv, code, stderr)
     assert "Traceback" not in stderr and "internal error" not in stderr, (argv, stderr)
     if code != 0:
-        assert len(stderr.strip().splitlines()) == 1, (argv, stderr)
+        # the live view's address (--view) is printed when it starts, before the rig is reached
+        error_lines = [line for line in stderr.strip().splitlines() if not line.startswith("live view: ")]
+        assert len(error_lines) == 1, (argv, stderr)
         assert "\x1b" not in stderr, (argv, stderr)
         assert not changed, (argv, "a refused input wrote files", changed, stderr)
 
@@ -388,12 +390,20 @@ def _check_import(workspace, name, data, extra):
         code, stdout, stderr, changed = workspace.run(argv, {name: data})
         check_outcome(argv, code, stdout, stderr, changed)
         if code == 0:  # whatever entered the log can be shown, exported and reported
+            listing = io.StringIO()
+            with (
+                _inside(workspace.folder),
+                contextlib.redirect_stdout(listing),
+                contextlib.redirect_stderr(io.StringIO()),
+            ):
+                assert main(["--json", "session", "list"]) == 0, argv
+            listed = [s["name"] for s in json.loads(listing.getvalue())]
             with (
                 _inside(workspace.folder),
                 contextlib.redirect_stdout(io.StringIO()),
                 contextlib.redirect_stderr(io.StringIO()),
             ):
-                names = [s for s in ("imp", "shots", "custom") if main(["session", "show", s]) == 0]
+                names = [s for s in listed if main(["session", "show", s]) == 0]
                 assert names, (argv, "an imported session cannot be shown")
                 for command in (["session", "export", names[0]], ["session", "export", names[0], "--json"]):
                     assert main(command) == 0, (argv, command)

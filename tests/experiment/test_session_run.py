@@ -376,7 +376,7 @@ def test_a_firing_record_that_cannot_be_written_fires_nothing(xdg, firmware_elf,
         op = PtyOperator("--port", emu.port, "session", "run", "full", file_size_limit=16)
         try:
             confirm_a_shot(op)
-            line = op.expect(r"rig: (cannot write the shot log .*)\r?\n").group(1)
+            line = op.expect(r"rig: (cannot write to the shot log .*)\r?\n").group(1)
             assert op.wait() == 2
         finally:
             op.close()

@@ -53,7 +53,7 @@ flash: setup
 	$(PIO) run -e uno -t upload --upload-port "$$port"
 
 test: lint firmware $(TEST_DEPS)
-	@$(PY) -m pytest -q
+	@$(PY) -m pytest -q --durations=15
 
 demo: firmware emulator
 	@$(PY) -m spinrig.host.cli.demo

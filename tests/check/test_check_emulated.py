@@ -9,6 +9,8 @@ import json
 import pytest
 from check_support import Operator, rig, run_check
 
+from spinrig.protocol import catalog
+
 pytestmark = pytest.mark.emulator
 
 CHECKS = ("link", "encoders", "valve", "motors", "direction")
@@ -138,6 +140,11 @@ def test_ctrl_c_at_a_question_stops_the_spinning_motors_at_once(make_rig, env):
     run = run_check(emu, "--yes", "--only", "direction", env=env, operator=Operator(emu, interrupt="topspin"))
     assert run.code == 130, run.stderr
     assert "interrupted: motors stopped" in run.stderr
+    # STOP ramps the duty down through the slew limit (full scale in 1000 / slew_pm_s seconds);
+    # the lease (lease_ms) would take far longer, so a standstill by then is the STOP's doing
+    ramp_s = 1000 / catalog.config_key("slew_pm_s").default
+    assert ramp_s + 0.05 < catalog.config_key("lease_ms").default / 1000
+    emu.wait_sim(ramp_s + 0.05)
     motors = emu.status()["motors"]
     assert motors["a"]["duty"] == 0 and motors["b"]["duty"] == 0
 

@@ -139,7 +139,8 @@ def test_pacing_keeps_simulated_time_at_or_behind_the_wall_clock(make_rig):
     elapsed = time.monotonic() - wall
     status = rig.status()
     print(f"paced: {reached - start_t:.3f} sim s in {elapsed:.3f} wall s, rtf {status['rtf']:.3f}")
-    assert 1.0 <= reached - start_t <= 1.001  # it ends at the first poll (250 us) past the mark
+    # it ends at the first poll (250 us) past the mark; compared in microseconds, as the rig counts
+    assert 1_000_000 <= round((reached - start_t) * 1e6) <= 1_001_000
     # never runs ahead of real time (slower is allowed: shared machine); a lag under 50 ms is
     # made up, so the window may close that much early
     assert elapsed >= 0.95

@@ -288,7 +288,7 @@ def test_verbose_shows_frames_on_stderr(rig, scripted):
 def test_unexpected_errors_are_one_line_and_traceback_only_with_verbose(rig, scripted):
     from spinrig import protocol
 
-    peer = scripted({"COUNTERS": lambda m: protocol.ack("PING", m.seq, uptime_ms=1)})
+    peer = scripted({"COUNTERS": lambda m: protocol.ack("PING", m.seq, uptime_ms=1, renewed=0)})
     quiet = rig("--port", peer.path, "status")
     assert quiet.exit_code == errors.UNREACHABLE
     assert "no reply" in one_line(quiet.stderr)

@@ -63,7 +63,8 @@ def open_serial(url, baud):
 class SignalGuard:
     """SIGTERM and SIGHUP raise Terminated in the main thread, so `finally` blocks run as for Ctrl-C."""
 
-    SIGNALS = (signal.SIGTERM, signal.SIGHUP)
+    # Windows has no SIGHUP; its console's Ctrl-Break arrives as SIGBREAK
+    SIGNALS = tuple(getattr(signal, name) for name in ("SIGTERM", "SIGHUP", "SIGBREAK") if hasattr(signal, name))
 
     def __init__(self):
         self._saved = {}

@@ -1,5 +1,5 @@
 """The host on Windows and macOS: every module imports and the non-device commands run without
-fcntl, termios and tty (POSIX only), with sys.platform as each OS reports it, and the shot log
+fcntl, termios and tty (POSIX only) and, as Windows, without its missing signals and os calls, with sys.platform as each OS reports it, and the shot log
 and profiles land in that OS's own folders (platformdirs)."""
 
 import json
@@ -28,6 +28,21 @@ for name in ("fcntl", "termios", "tty"):
     sys.modules[name] = None  # `import fcntl` now raises ImportError, as on Windows
 sys.platform = {platform!r}
 if sys.platform == "win32":
+    # Windows' signal module knows only these signals, and none of the POSIX timers and masks;
+    # its os has no fork, pty, process groups or user ids
+    import os, signal
+
+    windows_signals = ("SIGABRT", "SIGFPE", "SIGILL", "SIGINT", "SIGSEGV", "SIGTERM", "SIGBREAK")
+    signal.SIGBREAK = 21
+    for name in [n for n in dir(signal) if n.startswith("SIG") and not n.startswith(("SIG_", "SIGBREAK"))]:
+        if name not in windows_signals:
+            delattr(signal, name)
+    for name in ("alarm", "pause", "setitimer", "getitimer", "siginterrupt", "pthread_kill", "pthread_sigmask", "sigwait"):
+        if hasattr(signal, name):
+            delattr(signal, name)
+    for name in ("fork", "openpty", "setsid", "killpg", "getpgid", "getuid", "geteuid", "getppid", "WNOHANG"):
+        if hasattr(os, name):
+            delattr(os, name)
     # this machine has no Windows known-folder API: platformdirs reads the folders from the
     # environment variables Windows sets (%LOCALAPPDATA%, %APPDATA%)
     import platformdirs.windows as windows

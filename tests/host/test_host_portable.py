@@ -1,6 +1,7 @@
 """The host on Windows and macOS: every module imports and the non-device commands run without
-fcntl, termios and tty (POSIX only) and, as Windows, without its missing signals and os calls, with sys.platform as each OS reports it, and the shot log
-and profiles land in that OS's own folders (platformdirs)."""
+fcntl, termios and tty (POSIX only) and, as on Windows, without the signals and os calls Windows
+lacks, with sys.platform as each OS reports it, and the shot log and profiles land in that OS's
+own folders (platformdirs)."""
 
 import json
 import os

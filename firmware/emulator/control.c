@@ -272,6 +272,20 @@ static cmd_result_t cmd_trace(rig_t *rig, int argc, char **argv, json_t *j, char
   return CMD_OK;
 }
 
+/* hand a|b TURNS SECONDS: the operator turns a half-sphere by hand (motors off, or overpowered) */
+static cmd_result_t cmd_hand(rig_t *rig, int argc, char **argv, json_t *j, char *err, size_t errlen) {
+  int mask = argc == 4 ? parse_motors(argc, argv, 1) : 0;
+  double turns, seconds;
+  if ((mask != 1 && mask != 2) || parse_double(argv[2], &turns) || parse_double(argv[3], &seconds) ||
+      fabs(turns) > 1000 || seconds <= 0 || seconds > 600 || fabs(turns) / seconds > 20)
+    return fail(err, errlen, "usage: hand a|b <turns, signed> <seconds, > 0; at most 20 turns a second>");
+  motors_hand_turn(rig, mask - 1, turns, seconds);
+  j_str(j, "motor", mask == 1 ? "a" : "b");
+  j_num(j, "turns", turns);
+  j_num(j, "seconds", seconds);
+  return CMD_OK;
+}
+
 static cmd_result_t start_wait(rig_t *rig, avr_cycle_count_t until) {
   rig->ctl.wait_pending = 1;
   rig->ctl.wait_from = rig->avr->cycle;
@@ -381,6 +395,7 @@ static const command_t *commands(void) {
        cmd_inject},
       {"clear", "clear encoder|stall [a|b|both] | sag | noise | unplug | all", cmd_clear},
       {"trace", "trace on|off", cmd_trace},
+      {"hand", "hand a|b <turns> <seconds>", cmd_hand},
       {"wait", "wait <sim seconds>", cmd_wait},
       {"until", "until <sim time s>", cmd_until},
       {"eeprom", "eeprom read <addr> <n> | write <addr> <hex> | save", cmd_eeprom},

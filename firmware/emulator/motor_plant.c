@@ -16,6 +16,9 @@
  *            fraction d of each PWM period, open for the rest)
  *   coast:   w_ss = 0, tau = coast_tau_s
  *   stalled: shaft locked, w = 0.
+ *   hand:    w_ss = hand_hz, tau = HAND_TAU_S, whatever the bridge does (a hand turning the shaft
+ *            overpowers a gentle drive and the motor's friction); at its end the hand stops the
+ *            shaft (w = 0) and lets go.
  * With the inputs constant between two calls the exact solution is used:
  *   w(t)     = w_ss + (w0 - w_ss) e^(-t/tau)
  *   turns(t) = turns0 + w_ss t + (w0 - w_ss) tau (1 - e^(-t/tau))
@@ -23,6 +26,8 @@
 #include <math.h>
 
 #include "motor_plant.h"
+
+#define HAND_TAU_S 0.01 /* a hand brings the shaft to its pace within a few hundredths of a second */
 
 bridge_state_t motor_bridge_state(const motor_plant_t *m) {
   if (m->en_duty <= 0.0) return BRIDGE_COAST;
@@ -47,6 +52,11 @@ double motor_signed_duty(const motor_plant_t *m) {
 }
 
 void motor_target(const motor_plant_t *m, double *hz_ss, double *tau_s) {
+  if (m->hand_left_s > 0.0) {
+    *hz_ss = m->hand_hz;
+    *tau_s = HAND_TAU_S;
+    return;
+  }
   bridge_state_t s = motor_bridge_state(m);
   *hz_ss = 0.0;
   *tau_s = m->p.coast_tau_s;
@@ -62,18 +72,38 @@ void motor_target(const motor_plant_t *m, double *hz_ss, double *tau_s) {
   }
 }
 
-void motor_plant_advance(motor_plant_t *m, double dt) {
-  if (dt <= 0.0) return;
-  if (m->stalled) {
-    m->hz = 0.0;
-    return;
-  }
+static void advance_to_target(motor_plant_t *m, double dt) {
   double w_ss, tau;
   motor_target(m, &w_ss, &tau);
   double decay = exp(-dt / tau);
   double w0 = m->hz;
   m->turns += w_ss * dt + (w0 - w_ss) * tau * (1.0 - decay);
   m->hz = w_ss + (w0 - w_ss) * decay;
+}
+
+void motor_plant_advance(motor_plant_t *m, double dt) {
+  if (dt <= 0.0) return;
+  if (m->hand_left_s > 0.0) {
+    double held = dt < m->hand_left_s ? dt : m->hand_left_s;
+    if (!m->stalled) advance_to_target(m, held);
+    m->hand_left_s -= held;
+    dt -= held;
+    if (m->hand_left_s <= 0.0) {
+      m->hand_left_s = 0.0;
+      m->hz = 0.0; /* the hand stops the shaft before letting go */
+    }
+    if (dt <= 0.0) return;
+  }
+  if (m->stalled) {
+    m->hz = 0.0;
+    return;
+  }
+  advance_to_target(m, dt);
+}
+
+void motor_hand_turn(motor_plant_t *m, double turns, double seconds) {
+  m->hand_hz = turns / seconds;
+  m->hand_left_s = seconds;
 }
 
 /* Newton on f(t) = turns(t) - goal, f' = w(t). Started at the constant-speed guess, the
@@ -107,6 +137,7 @@ double motor_time_to_turns(const motor_plant_t *m, double turns_goal) {
  * A stalled shaft holds the ball: the other one is pulled towards 0 at rate k. */
 void ball_couple(motor_plant_t *a, motor_plant_t *b, double k, double dt) {
   if (k <= 0.0 || dt <= 0.0) return;
+  if (a->hand_left_s > 0.0 || b->hand_left_s > 0.0) return; /* a hand sets the pace, not the ball */
   double sa = a->hz, sb = -b->hz;
   if (a->stalled && b->stalled) return;
   if (a->stalled) {

@@ -20,6 +20,10 @@ typedef struct {
   double supply;  /* 0..1: supply sag factor on the drive voltage */
   int stalled;    /* shaft locked */
   int reversed;   /* leads swapped at the bridge: the shaft turns against the IN pins */
+  /* a hand on the shaft: it turns at hand_hz whatever the bridge does, for hand_left_s more
+   * seconds, and is then held still and let go (0: no hand) */
+  double hand_hz;
+  double hand_left_s;
   /* state */
   double hz;    /* shaft speed, own frame (revolutions per second) */
   double turns; /* shaft angle, revolutions (signed, accumulated) */
@@ -36,6 +40,9 @@ void motor_plant_advance(motor_plant_t *m, double dt);
 /* seconds until the angle first reaches `turns_goal`, assuming the present speed holds
  * (the caller re-predicts every plant period); < 0 if it is not approached */
 double motor_time_to_turns(const motor_plant_t *m, double turns_goal);
+
+/* put a hand on the shaft: turn it through `turns` revolutions (signed) in `seconds` */
+void motor_hand_turn(motor_plant_t *m, double turns, double seconds);
 
 /* ball clamped between the shafts: pull the spin-frame speeds together at rate k (1/s) */
 void ball_couple(motor_plant_t *a, motor_plant_t *b, double k, double dt);

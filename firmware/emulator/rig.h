@@ -162,6 +162,7 @@ void motors_init(rig_t *rig);
 void motors_after_reset(rig_t *rig);
 void motors_sync(rig_t *rig, avr_cycle_count_t cycle);
 void motors_set_fault(rig_t *rig, int motor, const char *what, int on);
+void motors_hand_turn(rig_t *rig, int motor, double turns, double seconds);
 void motors_inputs_changed(rig_t *rig);
 void motors_status(rig_t *rig, json_t *j);
 

@@ -278,6 +278,12 @@ void motors_set_fault(rig_t *rig, int motor, const char *what, int on) {
   encoder_reschedule(rig, m);
 }
 
+void motors_hand_turn(rig_t *rig, int motor, double turns, double seconds) {
+  motors_sync(rig, rig->avr->cycle);
+  motor_hand_turn(&rig->motor[motor].plant, turns, seconds);
+  encoder_reschedule(rig, &rig->motor[motor]);
+}
+
 void motors_status(rig_t *rig, json_t *j) {
   motors_sync(rig, rig->avr->cycle);
   j_obj(j, "motors");
@@ -306,6 +312,7 @@ void motors_status(rig_t *rig, json_t *j) {
           : rig->opt.wiring.dead_encoder[motor_index(m)] ? "dead"
                                                          : "ok");
     j_bool(j, "stalled", m->plant.stalled);
+    j_num(j, "hand_left_s", m->plant.hand_left_s);
     j_arr(j, "faults");
     if (m->enc_unplugged) j_str(j, NULL, "encoder");
     if (m->plant.stalled) j_str(j, NULL, "stall");

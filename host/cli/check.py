@@ -19,7 +19,7 @@ class Operator:
     Permissions (fire the valve, save the config) are granted by --yes without asking. An
     observation is always asked; when stdin has ended, --yes assumes what a healthy rig shows
     (the question is listed in `assumed`), and without it the answer is None (the check is
-    SKIPPED). On a pipe each question goes out as a line of its own, so a script can answer it.
+    SKIPPED); so is a request to act (turn a half-sphere by hand), whatever --yes says. On a pipe each question goes out as a line of its own, so a script can answer it.
     """
 
     def __init__(self, yes, stdin=None, stderr=None):
@@ -40,7 +40,7 @@ class Operator:
             if word in YES or word in NO:
                 return word in YES
             self.stderr.write("  answer y or n\n")
-        if self.yes and not question.confirm:
+        if self.yes and not question.confirm and question.healthy is not None:
             self.assumed.append(question.key)
             return question.healthy
         return False if question.confirm else None
@@ -120,10 +120,13 @@ def check(options, yes, only, duty):
                no pulses at all: you say whether it turned (dead encoder, or no motor supply)
     direction  a gentle topspin; you say for each half-sphere whether its top moves forward,
                towards the court; a wrong one sets invert_a / invert_b (saved after you confirm)
+    ppr        motors off, you turn each half-sphere 3 times by hand: its encoder must read 3
+               turns, else enc_ppr is wrong for the discs (the right one saved after you confirm)
 
     Questions go to stderr and are answered y or n, one line each, also from a pipe. With
     --yes the valve is fired and the config saved without asking; questions about what you
-    see are still asked, and once stdin has ended --yes takes what a healthy rig shows.
+    see are still asked, and once stdin has ended --yes takes what a healthy rig shows (but
+    turns nothing by hand: ppr is then SKIPPED).
     The motors never get more than --duty (at most 30 %) or the gentle spin; every way out
     (Ctrl-C too) stops them. Ends with the table: PASS / FAIL / SKIPPED and a fix per FAIL.
     Exit 0 when nothing failed, 3 when a check failed, 4 when the rig cannot be reached.

@@ -1,4 +1,4 @@
-"""`rig check`'s bring-up checks: link, encoders at rest, valve, each motor alone, direction.
+"""`rig check`'s bring-up checks: link, encoders at rest, valve, each motor alone, direction, ppr.
 
 Each check takes the Bringup (a connected RigConnection, an `ask` callback, the check duty) and
 returns a CheckResult: PASS, FAIL (with the one-line fixes: the wire, the jumper, the config key
@@ -7,8 +7,10 @@ operator is `ask(Question) -> True | False | None` (None: no answer), given by t
 
 They run in CHECKS order, not the order a builder meets the faults in: the encoders are listened
 to at rest and the valve is pulsed while the motors are still off from boot, and the motors are
-pulsed before anything spins both of them. A check whose prerequisite failed is SKIPPED (a noisy
-encoder line makes every speed reading doubtful; a motor that races at low duty must not spin).
+pulsed before anything spins both of them; the half-spheres are turned by hand last, so answers
+piped for the questions before it still meet their questions. A check whose prerequisite failed
+is SKIPPED (a noisy encoder line makes every speed reading doubtful; a motor that races at low
+duty must not spin).
 
 Timing is counted in telemetry samples (the rig's own clock, TEL every CHECK_TEL_S), so the
 checks mean the same on a board and on an emulated rig that runs slower than real time.
@@ -20,13 +22,14 @@ from spinrig.host.base.errors import DeviceFault
 from spinrig.host.device.replies import Status
 from spinrig.host.device.spinning import fire_shot, spin_up
 
-CHECKS = ("link", "encoders", "valve", "motors", "direction")
+CHECKS = ("link", "encoders", "valve", "motors", "direction", "ppr")
 REQUIRES = {  # a FAIL here SKIPs the check
     "link": (),
     "encoders": ("link",),
     "valve": ("link", "encoders"),
     "motors": ("link", "encoders"),
     "direction": ("link", "encoders", "motors"),
+    "ppr": ("link", "encoders", "motors"),  # motors: each encoder is known to count
 }
 PASS, FAIL, SKIPPED = "PASS", "FAIL", "SKIPPED"
 STEPS = {  # what the operator sees happen, said as each check starts
@@ -35,6 +38,7 @@ STEPS = {  # what the operator sees happen, said as each check starts
     "valve": "motors off, one valve pulse",
     "motors": "each motor alone, a short gentle pulse",
     "direction": "a gentle topspin",
+    "ppr": "motors off, each half-sphere turned by hand",
 }
 
 CHECK_DUTY_PM = 200  # the gentle pulse: about 3.7 Hz on a free shaft with the default feed-forward
@@ -49,9 +53,15 @@ REST_QUIET_S = 0.1  # "at rest": every speed reads 0 this long
 REST_LISTEN_S = 0.5  # encoders at rest: listen this long for spurious pulses
 MOVED_HZ = 0.5  # a channel that read this much saw its shaft turn
 JUMPER_RATIO = 2.0  # faster than this times the feed-forward speed of the duty: the enable pin is ignored
+# (the short pulse reaches about 70 % of its speed: a disc with twice enc_ppr slots stays below this)
 DIRECTION_HZ = 3.0  # the gentle topspin for the direction questions
 SPINUP_TIMEOUT_S = 8.0
 TEL_SILENCE_S = 2.0  # no telemetry for this long (wall clock): the rig stopped talking
+HAND_TURNS = 3  # the operator turns each half-sphere this many times by hand ...
+HAND_TOLERANCE = 0.2  # ... and the encoder must read that within this fraction (a hand's count, the edges)
+HAND_MIN_TURNS = 0.25  # less than this read: the half-sphere was not turned (its encoder counted in `motors`)
+HAND_TAIL_S = 0.35  # the speed estimate decays for RIG_ENC_TIMEOUT_US (0.3 s) after the last edge
+HAND_MAX_SAMPLES = 9000  # the event queue holds 10000: an answer later than this loses the first samples
 
 PINS = {  # per motor: enable (PWM) pin, its jumper, direction pins, outputs, encoder pin
     "a": {"en": "D9", "jumper": "ENA", "in": "D7/D6 → IN1/IN2", "out": "OUT1/OUT2", "enc": "D2 (INT0)"},
@@ -67,7 +77,7 @@ class Question:
     key: str  # e.g. "turned_a", "topspin_b", "valve_click", "fire_valve", "save_config"
     text: str
     confirm: bool = False  # a permission: --yes grants it
-    healthy: bool = True  # the answer a healthy rig gives
+    healthy: bool | None = True  # the answer a healthy rig gives; None: the operator must act, none is assumed
 
 
 @dataclass
@@ -131,6 +141,18 @@ class Telemetry:
             if quiet >= needed:
                 return True
         return False
+
+    def turns_while(self, act, index):
+        """act()'s result and the turns channel `index` read meanwhile: the TEL speeds queued while
+        the operator acted, and the estimate's decay after it, each counted for one TEL period."""
+        self.rig.events.drain()
+        result = act()
+        queued = []
+        while (message := self.rig.events.get(0)) is not None:
+            if message.name == "TEL":
+                queued.append(Status.from_fields(message.fields))
+        samples = queued + self.samples(HAND_TAIL_S)
+        return result, sum(abs(s.measured_hz[index]) for s in samples) * CHECK_TEL_S, len(queued)
 
     def take_faults(self):
         faults, self.faults = self.faults, []
@@ -406,6 +428,23 @@ class Bringup:
         detail = f"{self.duty_pm / 10:g} % pulses, no encoders: judged by eye (remove the ENA/ENB jumpers yourself)"
         return CheckResult("motors", FAIL if fixes else PASS, detail, fixes, {"duty_pm": self.duty_pm})
 
+    def _offer_to_save(self, changes):
+        """Set and save `changes` ({key: (old, new)}) once the operator permits it; whether they were."""
+        self.changes.update(changes)
+        listed = ", ".join(f"{k} {old} → {new}" for k, (old, new) in changes.items())
+        if not self.ask(Question("save_config", f"save {listed} to the rig's EEPROM?", confirm=True, healthy=True)):
+            return False
+        rig = self.rig
+        for key, (_, new) in changes.items():
+            rig.config_set(key, new)
+        rig.tel_rate(self.tel_ms / 1000.0)  # TEL_RATE sets tel_ms: save the user's, not the check's
+        try:
+            rig.config_save()
+        finally:
+            rig.tel_rate(CHECK_TEL_S)
+        self.saved = True
+        return True
+
     # ---------------------------------------------------------------- direction
 
     def check_direction(self):
@@ -436,18 +475,7 @@ class Bringup:
         if not wrong:
             return CheckResult("direction", PASS, "both half-spheres turn the right way for topspin", [], data)
         changes = {f"invert_{m}": (inverts[m], 1 - inverts[m]) for m in wrong}
-        self.changes.update(changes)
-        listed = ", ".join(f"{k} {old} → {new}" for k, (old, new) in changes.items())
-        saved = self.ask(Question("save_config", f"save {listed} to the rig's EEPROM?", confirm=True, healthy=True))
-        if saved:
-            for key, (_, new) in changes.items():
-                rig.config_set(key, new)
-            rig.tel_rate(self.tel_ms / 1000.0)  # TEL_RATE sets tel_ms: save the user's, not the check's
-            try:
-                rig.config_save()
-            finally:
-                rig.tel_rate(CHECK_TEL_S)
-            self.saved = True
+        saved = self._offer_to_save(changes)
         fixes = []
         for m in wrong:
             key, (old, new) = f"invert_{m}", changes[f"invert_{m}"]
@@ -464,3 +492,69 @@ class Bringup:
         data.update(changes={k: new for k, (_, new) in changes.items()}, saved=bool(saved))
         detail = f"wrong way for topspin: half-sphere {', '.join(m.upper() for m in wrong)}"
         return CheckResult("direction", FAIL, detail, fixes, data)
+
+    # ---------------------------------------------------------------- pulses per revolution
+
+    def check_ppr(self):
+        """Each half-sphere turned HAND_TURNS times by hand: its encoder must read as many (enc_ppr right)."""
+        if not self.hello.encoders:
+            return CheckResult("ppr", SKIPPED, "no encoders (enc_ppr 0): nothing counts the turns")
+        ppr = self.rig.config_get("enc_ppr")
+        self._stop_and_settle()
+        if not self.tel.wait_for_rest():
+            return CheckResult("ppr", SKIPPED, "the half-spheres never came to rest: run `rig check --only encoders`")
+        read = {}
+        for index, motor in enumerate(MOTORS):
+            M = motor.upper()
+            question = Question(
+                f"hand_{motor}",
+                f"turn half-sphere {M} by hand through {HAND_TURNS} full turns, steadily (about one a second; "
+                "a chalk mark helps), then answer y (n: skip)",
+                healthy=None,
+            )
+            turned, turns, queued = self.tel.turns_while(lambda: self.ask(question), index)
+            if turned is None:
+                return CheckResult(
+                    "ppr", SKIPPED, "no answer: turn each half-sphere by hand with `rig check --only ppr`"
+                )
+            if not turned:
+                return CheckResult("ppr", SKIPPED, f"half-sphere {M} not turned (answered n)")
+            if queued >= HAND_MAX_SAMPLES:
+                return CheckResult(
+                    "ppr", SKIPPED, f"half-sphere {M}: answer within {HAND_MAX_SAMPLES * CHECK_TEL_S:g} s"
+                )
+            if turns < HAND_MIN_TURNS:
+                return CheckResult(
+                    "ppr",
+                    SKIPPED,
+                    f"encoder {M} read no turn of half-sphere {M}: turn it steadily, about one turn a second, "
+                    "and answer y once it has turned",
+                )
+            read[motor] = turns
+        data = {"enc_ppr": ppr, "hand_turns": HAND_TURNS, "read_turns": {m: round(t, 2) for m, t in read.items()}}
+        detail = f"encoders read A {read['a']:.1f}, B {read['b']:.1f} turns for your {HAND_TURNS} (enc_ppr {ppr})"
+        implied = {m: ppr * t / HAND_TURNS for m, t in read.items()}
+        off = [m for m, t in read.items() if abs(t / HAND_TURNS - 1) > HAND_TOLERANCE]
+        if not off:
+            return CheckResult("ppr", PASS, detail, [], data)
+        data["implied_ppr"] = {m: round(p, 1) for m, p in implied.items()}
+        from spinrig.protocol import config_key
+
+        limits = config_key("enc_ppr")
+        slots = round(sum(implied.values()) / len(implied))
+        agree = len(off) == len(MOTORS) and max(implied.values()) <= (1 + HAND_TOLERANCE / 2) * min(implied.values())
+        if agree and limits.min < slots <= limits.max and slots != ppr:
+            saved = self._offer_to_save({"enc_ppr": (ppr, slots)})
+            data.update(changes={"enc_ppr": slots}, saved=saved)
+            told = f"saved enc_ppr = {slots}" if saved else f"`rig config set enc_ppr {slots} --save`"
+            fix = (
+                f"both encoders give about {slots} pulses per turn, not enc_ppr {ppr} (every speed read "
+                f"{ppr / slots:.2g}× the truth): {told} (or count the disc's slots)"
+            )
+            return CheckResult("ppr", FAIL, detail, [fix], data)
+        fixes = [
+            f"encoder {m.upper()} gives about {implied[m]:.0f} pulses per turn, not enc_ppr {ppr}: one enc_ppr "
+            f"serves both, so fit motor {m.upper()} a disc with {ppr} slots (or count its slots again)"
+            for m in off
+        ]
+        return CheckResult("ppr", FAIL, detail, fixes, data)

@@ -384,6 +384,11 @@ class Emulator:
             self.info["pty"] = reply["pty"]
         return reply
 
+    def hand(self, motor: str, turns: float, seconds: float) -> dict:
+        """The operator turns half-sphere `motor` ("a"|"b") by hand: `turns` revolutions (signed)
+        in `seconds` of simulated time, then holds it still and lets go."""
+        return self.command(f"hand {self._motor(motor)} {float(turns)!r} {float(seconds)!r}")
+
     def wait_sim(self, seconds: float) -> dict:
         """Block until `seconds` of simulated time have passed; the reply holds the time `t`."""
         return self.command(f"wait {float(seconds)!r}", timeout=self._wait_timeout(seconds))

@@ -25,7 +25,9 @@ QUESTIONS = {  # question text -> what the operator looks at
     re.compile(r"half-sphere ([AB]) \(motor [AB]\) turns gently for topspin"): "topspin",
     re.compile(r"did the valve click"): "click",
     re.compile(r"fire the valve|to the rig's EEPROM\?"): "permit",
+    re.compile(r"turn half-sphere ([AB]) by hand through (\d+) full turns"): "hand",
 }
+HAND_HZ = 1.5  # the operator's pace turning a half-sphere by hand
 
 
 def configured_eeprom(path, ppr=20, **config):
@@ -50,12 +52,15 @@ def start_rig(eeprom, image, wiring=(), ppr=20):
 
 class Operator:
     """Answers each question from what the emulated hardware does at that moment (its status);
-    permissions as `permit(question)` says; None (Ctrl-C instead of an answer) at `interrupt`."""
+    permissions as `permit(question)` says; None (Ctrl-C instead of an answer) at `interrupt`;
+    asked to turn a half-sphere by hand, turns it `hand_turns(asked)` times (the count asked for
+    unless told) and says y, or says n when that is None."""
 
-    def __init__(self, emu, permit=lambda question: True, interrupt=None):
+    def __init__(self, emu, permit=lambda question: True, interrupt=None, hand_turns=lambda asked: asked):
         self.emu = emu
         self.permit = permit
         self.interrupt = interrupt
+        self.hand_turns = hand_turns
         self.clicks = emu.status()["valve"]["clicks"]
         self.asked = []
 
@@ -70,6 +75,14 @@ class Operator:
             return None
         if kind == "permit":
             return "y" if self.permit(question) else "n"
+        if kind == "hand":
+            turns = self.hand_turns(int(found.group(2)))
+            if turns is None:
+                return "n"
+            self.emu.hand(found.group(1).lower(), turns, turns / HAND_HZ)
+            self.emu.wait_sim(turns / HAND_HZ + 0.05)
+            self.asked.append((question, True))
+            return "y"
         status = self.emu.status()
         if kind == "turned":
             seen = abs(status["motors"][found.group(1).lower()]["hz"]) > TURNING_HZ

@@ -40,9 +40,10 @@ def make_rig(eeprom_image, tmp_path):
     """Start emulated rigs (wiring faults, encoder fitting); all stopped after the test."""
     started = []
 
-    def start(wiring=(), ppr=20):
+    def start(wiring=(), ppr=20, disc=None):
+        """`ppr`: the configured enc_ppr; `disc`: the slots the encoder discs really have (ppr unless told)."""
         eeprom = tmp_path / f"eeprom{len(started)}.bin"
-        started.append(start_rig(eeprom, eeprom_image(ppr), wiring, ppr))
+        started.append(start_rig(eeprom, eeprom_image(ppr), wiring, ppr if disc is None else disc))
         return started[-1]
 
     yield start

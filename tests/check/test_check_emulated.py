@@ -13,8 +13,13 @@ from spinrig.protocol import catalog
 
 pytestmark = pytest.mark.emulator
 
-CHECKS = ("link", "encoders", "valve", "motors", "direction")
-REQUIRES = {"valve": ("encoders",), "motors": ("encoders",), "direction": ("encoders", "motors")}
+CHECKS = ("link", "encoders", "valve", "motors", "direction", "ppr")
+REQUIRES = {
+    "valve": ("encoders",),
+    "motors": ("encoders",),
+    "direction": ("encoders", "motors"),
+    "ppr": ("encoders", "motors"),
+}
 
 # wiring fault -> the check it fails and words its fix must contain
 FAULTS = {
@@ -85,7 +90,10 @@ def test_a_healthy_rig_passes_with_the_answers_from_a_pipe_or_assumed_by_yes(mak
     assert piped.returncode == 0, piped.stderr
     report = json.loads(piped.stdout)
     assert report["passed"] and report["assumed"] == []
-    assert piped.stderr.count("\n? ") + piped.stderr.startswith("? ") == 3
+    # ... and the first hand turn, which the ended pipe leaves unanswered: nobody turned anything
+    assert piped.stderr.count("\n? ") + piped.stderr.startswith("? ") == 4
+    ppr = next(c for c in report["checks"] if c["name"] == "ppr")
+    assert ppr["result"] == "SKIPPED" and "rig check --only ppr" in ppr["detail"]
     closed = rig(emu, "check", "--yes", "--json", "--only", "direction", env=env, stdin="")
     assert closed.returncode == 0, closed.stderr
     assert json.loads(closed.stdout)["assumed"] == ["topspin_a", "topspin_b"]

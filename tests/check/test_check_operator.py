@@ -45,3 +45,10 @@ def test_an_unclear_answer_is_asked_again():
     ask, err = operator("maybe\nyes\n")
     assert ask(SEEN) is True
     assert "answer y or n" in err.getvalue()
+
+
+def test_a_request_to_act_is_never_assumed_even_with_yes():
+    hand = Question("hand_a", "turn half-sphere A by hand through 3 full turns", healthy=None)
+    ask, _ = operator("", yes=True)
+    assert ask(hand) is None
+    assert ask.assumed == []

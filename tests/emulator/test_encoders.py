@@ -89,3 +89,13 @@ def test_without_encoders_nothing_pulses(make_rig):
     assert probe.edges() == (0, 0)
     assert probe.read(PIND) & 0x0C == 0x0C  # just the pull-ups
     probe.close()
+
+
+def test_a_shaft_turned_by_hand_pulses_as_when_driven(make_rig):
+    rig = make_rig(ppr=20)
+    rig.hand("b", 2.5, 1.0)
+    for _ in range(3):
+        rig.wait_sim(0.4)
+        b = rig.status()["motors"]["b"]
+        assert b["pulses"] == rising_edges_for(b["turns"], 20)
+    assert b["pulses"] == pytest.approx(2.5 * 20, abs=1)

@@ -276,3 +276,42 @@ def test_ocr_register_address_is_watched(probe, rig):
     probe.timer1(14, COM1A1, top=799, ocr_a=100)
     probe.write16(OCR1A, 700)
     assert motors(rig)["a"]["en_duty"] == pytest.approx(700 / 799)
+
+
+def test_a_hand_turns_the_shaft_through_its_turns_then_stops_it(probe, rig):
+    probe.enable_outputs()
+    probe.write(PORTB, PB2)  # B driven forward all along: a hand on A does not touch it
+    probe.directions(IN3)
+    rig.wait_sim(0.5)
+    before = motors(rig)
+    rig.hand("a", -3, 1.5)  # backwards: a hand turns either way
+    rig.wait_sim(0.75)
+    during = motors(rig)["a"]
+    assert during["hz"] == pytest.approx(-2.0, rel=1e-6) and during["hand_left_s"] == pytest.approx(0.75, abs=1e-3)
+    rig.wait_sim(1.0)
+    after = motors(rig)
+    assert after["a"]["hz"] == 0.0 and after["a"]["hand_left_s"] == 0.0
+    # the hand reaches its pace within HAND_TAU_S = 10 ms: at 2 Hz that lags 0.02 turns
+    assert after["a"]["turns"] - before["a"]["turns"] == pytest.approx(-3 + 0.02, abs=1e-3)
+    assert after["b"]["turns"] - before["b"]["turns"] > 10 and after["b"]["dir"] == "fwd"
+
+
+def test_a_hand_overpowers_a_gentle_drive_and_lets_it_go_again(probe, rig):
+    probe.enable_outputs()
+    probe.write(PORTB, PB1)
+    probe.directions(IN1)
+    rig.wait_sim(1.0)
+    driven_hz = motors(rig)["a"]["hz"]
+    rig.hand("a", 1, 1.0)
+    rig.wait_sim(0.5)
+    assert motors(rig)["a"]["hz"] == pytest.approx(1.0, rel=1e-6)
+    rig.wait_sim(0.5 + 5 * DEFAULT_TAU_S)
+    assert motors(rig)["a"]["hz"] == pytest.approx(driven_hz, rel=0.02)  # the drive takes over again
+
+
+@pytest.mark.parametrize("args", ["c 1 1", "a 1 0", "a 30 1", "a x 1", "a 1"])
+def test_a_hand_turn_with_bad_arguments_is_refused_with_its_usage(rig, args):
+    from spinrig.host.base.errors import EmulatorError
+
+    with pytest.raises(EmulatorError, match="usage: hand a|b"):
+        rig.command(f"hand {args}")

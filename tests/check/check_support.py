@@ -27,7 +27,7 @@ QUESTIONS = {  # question text -> what the operator looks at
     re.compile(r"fire the valve|to the rig's EEPROM\?"): "permit",
     re.compile(r"turn half-sphere ([AB]) by hand through (\d+) full turns"): "hand",
 }
-HAND_HZ = 1.5  # the operator's pace turning a half-sphere by hand
+HAND_HZ = 5.0  # the operator's pace turning a half-sphere by hand (brisk: the encoder counts any pace)
 
 
 def configured_eeprom(path, ppr=20, **config):

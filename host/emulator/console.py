@@ -1,7 +1,8 @@
 """The control console of `rig emulator`: harness commands typed on stdin (inject a fault, clear it, status).
 
 While `rig emulator` runs, each line typed on its stdin goes to the harness's control channel
-(firmware/emulator/README.md), e.g. `inject stall a`, `inject unplug`, `clear all`, `status`,
+(firmware/emulator/README.md), e.g. `inject stall a`, `inject unplug`, `hand a 3 2` (turn half-sphere
+A three times by hand in 2 s, for `rig check`'s ppr check), `clear all`, `status`,
 `help`; its one-line JSON reply is printed. So a user can watch `rig spin` in another terminal
 meet a stalled motor or a pulled cable without a test harness. `quit` ends `rig emulator` as
 Ctrl-C does. A stdin that is closed or at its end (a script, `< /dev/null`) is simply no
@@ -16,7 +17,7 @@ from spinrig.host.base.errors import EmulatorError
 from spinrig.host.base.lines import END, InputReader
 
 QUIT_WORDS = ("quit", "exit")
-HINT = "type emulator commands here: help, inject stall a, inject encoder b, inject unplug, clear all, status"
+HINT = "type emulator commands here: help, inject stall a, inject encoder b, inject unplug, hand a 3 2, clear all, status"
 
 
 def _show(text, err=False):

@@ -15,7 +15,7 @@ export PLATFORMIO_CORE_DIR := $(CURDIR)/.pio-core
 export PLATFORMIO_DISABLE_UPGRADE_CHECK := true
 export PLATFORMIO_SETTING_ENABLE_TELEMETRY := No
 
-.PHONY: help setup firmware flash test demo clean lint format
+.PHONY: help setup firmware flash test test-quick demo clean lint format
 
 # Each area adds its own targets (protocol, fuzz, emulator, bench-*) in a fragment beside its
 # code, and appends to TEST_DEPS what `make test` must build first.
@@ -25,6 +25,7 @@ include $(sort $(wildcard protocol/*.mk firmware/*.mk firmware/emulator/*.mk sim
 help:
 	@echo "make demo            provision, build, run 'rig --port emu:// spin -10' on the emulated rig"
 	@echo "make test            provision, build, run the whole test suite"
+	@echo "make test-quick      the same without the tests marked slow (kill points, fuzz, browsers ...)"
 	@echo "make setup           Debian packages, .venv, PlatformIO core dir (once)"
 	@echo "make firmware        build the Uno image and print its flash/RAM use"
 	@echo "make flash           upload to a real Uno (PORT=/dev/ttyACM0, else the one Uno found)"
@@ -54,6 +55,9 @@ flash: setup
 
 test: lint firmware $(TEST_DEPS)
 	@$(PY) -m pytest -q --durations=15
+
+test-quick: lint firmware $(TEST_DEPS)
+	@$(PY) -m pytest -q -m "not slow"
 
 demo: firmware emulator
 	@$(PY) -m spinrig.host.cli.demo

@@ -25,6 +25,8 @@ from hypothesis import strategies as st
 
 from spinrig.host.cli.main import cli, main
 
+pytestmark = pytest.mark.slow  # about 1.5 min: `make test-quick` leaves it out
+
 SCALE = float(os.environ.get("FUZZ_SCALE", "1"))
 DEAD_PORT = "/nonexistent/rig-fuzz-port"
 # `rig emulator` runs the emulated rig in the foreground until told to quit: not a one-shot command

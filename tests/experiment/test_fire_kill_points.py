@@ -19,7 +19,7 @@ from spinrig.host.emulator.harness import Emulator
 from spinrig.host.experiment.shotlog import ShotLog
 from spinrig.protocol.codec import FrameDecoder
 
-pytestmark = pytest.mark.emulator
+pytestmark = [pytest.mark.emulator, pytest.mark.slow]  # about 3 min
 
 KILL_POINTS_PER_VALVE = 50  # 100 over both valve kinds
 VALVE_MS = 40

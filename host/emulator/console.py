@@ -17,7 +17,9 @@ from spinrig.host.base.errors import EmulatorError
 from spinrig.host.base.lines import END, InputReader
 
 QUIT_WORDS = ("quit", "exit")
-HINT = "type emulator commands here: help, inject stall a, inject encoder b, inject unplug, hand a 3 2, clear all, status"
+HINT = (
+    "type emulator commands here: help, inject stall a, inject encoder b, inject unplug, hand a 3 2, clear all, status"
+)
 
 
 def _show(text, err=False):

@@ -142,7 +142,7 @@ def default_eeprom_path(ppr: int = DEFAULT_PPR, wiring: tuple[str, ...] = ()) ->
 
 
 def register() -> None:
-    """Make `serial.serial_for_url("emu://...")` find host/protocol_emu.py (idempotent)."""
+    """Make `serial.serial_for_url("emu://...")` find host/emulator/protocol_emu.py (idempotent)."""
     if HANDLER_PACKAGE not in serial.protocol_handler_packages:
         serial.protocol_handler_packages.append(HANDLER_PACKAGE)
 

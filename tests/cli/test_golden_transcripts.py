@@ -23,11 +23,11 @@ def help_command(key: str) -> list[str]:
 
 
 def test_the_commands_are_those_with_a_golden_help():
+    """Every command and every group's subcommand (found in the help texts) has its golden help."""
     listed = {"help_rig"}
-    for name in transcripts.command_names([]):
+    for name in transcripts.command_names(transcripts.rig(["--help"]).stdout):
         listed.add(f"help_{name}")
-        if name in transcripts.GROUPS:
-            listed.update(f"help_{name}_{sub}" for sub in transcripts.command_names([name]))
+        listed.update(f"help_{name}_{sub}" for sub in transcripts.command_names(golden(f"help_{name}.txt")))
     assert listed == set(GOLDEN_HELP)
 
 

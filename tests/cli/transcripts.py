@@ -15,8 +15,6 @@ from pathlib import Path
 
 GOLDEN = Path(__file__).resolve().parent / "golden"
 
-# Group commands whose subcommands have their own --help.
-GROUPS = ("config", "session")
 SIM_TRANSCRIPTS = {
     "predict_-10": ["predict", "-10"],
     "table_model_essay": ["table", "--model", "essay"],
@@ -34,10 +32,10 @@ def rig(args: list[str], env: dict[str, str] | None = None, width: int = 80) -> 
     )
 
 
-def command_names(group: list[str]) -> list[str]:
-    out = rig([*group, "--help"]).stdout
+def command_names(help_text: str) -> list[str]:
+    """The subcommands a --help text lists (none: not a group)."""
     names, in_commands = [], False
-    for line in out.splitlines():
+    for line in help_text.splitlines():
         if line.startswith("Commands:"):
             in_commands = True
         elif in_commands and line.startswith("  ") and not line.startswith("   "):
@@ -47,11 +45,10 @@ def command_names(group: list[str]) -> list[str]:
 
 def help_transcripts() -> dict[str, str]:
     texts = {"help_rig": rig(["--help"]).stdout}
-    for name in command_names([]):
+    for name in command_names(texts["help_rig"]):
         texts[f"help_{name}"] = rig([name, "--help"]).stdout
-        if name in GROUPS:
-            for sub in command_names([name]):
-                texts[f"help_{name}_{sub}"] = rig([name, sub, "--help"]).stdout
+        for sub in command_names(texts[f"help_{name}"]):  # every group's subcommands too
+            texts[f"help_{name}_{sub}"] = rig([name, sub, "--help"]).stdout
     return texts
 
 

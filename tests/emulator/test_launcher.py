@@ -1,4 +1,4 @@
-"""spinrig.host.emulator.harness (Emulator launcher) and host/protocol_emu.py (the emu:// URL handler)."""
+"""spinrig.host.emulator.harness (Emulator launcher) and host/emulator/protocol_emu.py (the emu:// URL handler)."""
 
 import signal
 import subprocess

@@ -549,7 +549,7 @@ class Bringup:
             told = f"saved enc_ppr = {slots}" if saved else f"`rig config set enc_ppr {slots} --save`"
             fix = (
                 f"both encoders give about {slots} pulses per turn, not enc_ppr {ppr} (every speed read "
-                f"{ppr / slots:.2g}× the truth): {told} (or count the disc's slots)"
+                f"{slots / ppr:.2g}× the truth): {told} (or count the disc's slots)"
             )
             return CheckResult("ppr", FAIL, detail, [fix], data)
         fixes = [

@@ -41,7 +41,9 @@ def test_discs_with_twice_the_slots_are_found_and_the_right_ppr_saved(make_rig, 
     assert ppr["implied_ppr"]["a"] == pytest.approx(40, rel=0.05) and ppr["implied_ppr"]["b"] == pytest.approx(
         40, rel=0.05
     )
-    assert "about 40 pulses per turn, not enc_ppr 20" in ppr["fixes"][0] and "saved enc_ppr = 40" in ppr["fixes"][0]
+    fix = ppr["fixes"][0]
+    assert "about 40 pulses per turn, not enc_ppr 20" in fix and "saved enc_ppr = 40" in fix
+    assert "every speed read 2× the truth" in fix  # 40 edges a turn counted as 20: twice the speed
     assert run.report["changes"] == {"enc_ppr": 40} and run.report["saved"]
     shown = rig(emu, "config", "get", "enc_ppr", "--json", env=env)
     assert json.loads(shown.stdout)["value"] == 40

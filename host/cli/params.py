@@ -167,7 +167,17 @@ class SignedArgsCommand(click.Command):
 
 
 class SessionName(click.ParamType):
-    """A session name usable as a file name: letters, digits, '.', '_', '-' (the shot log's own check)."""
+    """The name of a session already in the log, looked up as given (exact match).
+
+    Names made by an older spinrig may break today's rule for new names (spaces, symbols):
+    they are still found, so they can be shown, renamed, exported, deleted and reported.
+    """
+
+    name = "NAME"
+
+
+class NewSessionName(click.ParamType):
+    """A name for a new session, usable as a file name: letters, digits, '.', '_', '-' (the shot log's own check)."""
 
     name = "NAME"
 
@@ -182,6 +192,7 @@ class SessionName(click.ParamType):
 
 
 SESSION = SessionName()
+NEW_SESSION = NewSessionName()
 db_option = click.option(
     "--db",
     type=click.Path(dir_okay=False, path_type=Path),

@@ -1,5 +1,6 @@
 """`rig session`, `rig report`, `rig calibrate`, `rig measure`, `rig view`: plan, shoot, log, report, calibrate, show."""
 
+import shlex
 from pathlib import Path
 
 import click
@@ -7,10 +8,11 @@ import click
 import spinrig.host.base.errors as errors
 import spinrig.host.experiment.campaign as campaign
 import spinrig.host.experiment.measure as measurement
+from spinrig.host.base.text import shown as visible
 from spinrig.host.cli.exitcodes import simulation_errors
 from spinrig.host.cli.main import json_flag, pass_options
 from spinrig.host.cli.output import emit_json, plural, table, wrap, write_output, write_plot
-from spinrig.host.cli.params import SESSION, FiniteRange, OutputFile, Seconds, db_option
+from spinrig.host.cli.params import NEW_SESSION, SESSION, FiniteRange, OutputFile, Seconds, db_option
 from spinrig.host.cli.sim_options import ASSIGNMENT, PROFILE, NewProfileName, SpinList, model_options
 from spinrig.host.cli.video import analysis_options, video_options
 from spinrig.host.cli.view import ViewAddress, live_view, view_option
@@ -84,7 +86,7 @@ def session():
 
 
 @session.command("new")
-@click.argument("name", type=SESSION)
+@click.argument("name", type=NEW_SESSION)
 @click.option(
     "--spins",
     required=True,
@@ -354,7 +356,7 @@ def _confirmed(question, yes):
 
 @session.command("rename")
 @click.argument("name", type=SESSION)
-@click.argument("new_name", metavar="NEW_NAME", type=SESSION)
+@click.argument("new_name", metavar="NEW_NAME", type=NEW_SESSION)
 @click.option("--yes", is_flag=True, help="Do not ask for confirmation.")
 @db_option
 @pass_options
@@ -372,14 +374,14 @@ def session_rename(options, name, new_name, yes, db):
         s = log.session(name)
         if new_name in log.session_names():
             raise SessionExists(new_name, "choose another name, or delete that session first")
-        if not _confirmed(f"rename session {name} to {new_name}?", yes):
-            raise errors.BadInput(f"session {name} not renamed (answer y, or give --yes)")
+        if not _confirmed(f"rename session {visible(name)} to {new_name}?", yes):
+            raise errors.BadInput(f"session {visible(name)} not renamed (answer y, or give --yes)")
         with campaign.run_lock(log.path, name):
             log.rename_session(s, new_name)
     if options.json:
         emit_json({"renamed": name, "name": new_name})
     else:
-        click.echo(f"session {name} is now {new_name}")
+        click.echo(f"session {visible(name)} is now {new_name}")
 
 
 @session.command("delete")
@@ -407,20 +409,23 @@ def session_delete(options, name, force, yes, db):
         shots = log.shots(s)
         if shots and not force:
             raise errors.BadInput(
-                f"session {name} has {plural(len(shots), 'shot record')}: give --force to delete it "
-                f"(a JSON backup is kept), or `rig session rename {name} NEW` to keep it"
+                f"session {visible(name)} has {plural(len(shots), 'shot record')}: give --force to delete it "
+                f"(a JSON backup is kept), or `rig session rename {visible(shlex.quote(name))} NEW` to keep it"
             )
         what = f" and its {plural(len(shots), 'shot record')}" if shots else ""
-        if not _confirmed(f"delete session {name}{what}?", yes):
-            raise errors.BadInput(f"session {name} not deleted (answer y, or give --yes)")
+        if not _confirmed(f"delete session {visible(name)}{what}?", yes):
+            raise errors.BadInput(f"session {visible(name)} not deleted (answer y, or give --yes)")
         with campaign.run_lock(log.path, name):
             backup = backup_before_delete(log, s) if shots else None
             log.delete_session(s)
     if options.json:
         emit_json({"deleted": name, "shots": len(shots), "backup": str(backup) if backup else None})
     else:
-        kept = f"; backup: {backup} (`rig session import {backup}` restores it)" if backup else ""
-        click.echo(f"deleted session {name}{kept}")
+        from spinrig.host.experiment.limits import NAME_RULE, valid_name
+
+        again = "" if valid_name(name) else f" --name NEW ({NAME_RULE})"
+        kept = f"; backup: {backup} (`rig session import {backup}{again}` restores it)" if backup else ""
+        click.echo(f"deleted session {visible(name)}{kept}")
 
 
 @session.command("export")
@@ -463,8 +468,8 @@ def session_export(options, name, csv_file, db):
 
 @session.command("import")
 @click.argument("file", required=False, type=click.Path(exists=True, dir_okay=False, path_type=Path))
-@click.option("--essay", "essay_name", type=SESSION, help="Import the essay's measured Tables 2-3 as session NAME.")
-@click.option("--name", type=SESSION, help="Session name (default: the exported name, or the CSV file's stem).")
+@click.option("--essay", "essay_name", type=NEW_SESSION, help="Import the essay's measured Tables 2-3 as session NAME.")
+@click.option("--name", type=NEW_SESSION, help="Session name (default: the exported name, or the CSV file's stem).")
 @db_option
 @pass_options
 def session_import(options, file, essay_name, name, db):

@@ -48,6 +48,11 @@ def check_name(value, field: str = "session name") -> str:
     return value
 
 
+def valid_name(value) -> bool:
+    """Whether `value` passes check_name (a name an older spinrig made may not)."""
+    return isinstance(value, str) and bool(_NAME.fullmatch(value))
+
+
 def number(value, field: str) -> float:
     """A finite number from JSON (int/float) or CSV (text); bools, lists and objects are refused."""
     if isinstance(value, bool) or not isinstance(value, (int, float, str)):

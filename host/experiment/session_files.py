@@ -11,6 +11,7 @@ from __future__ import annotations
 import csv
 import io
 import json
+import re
 from pathlib import Path
 
 import spinrig.host.experiment.limits as limits
@@ -47,7 +48,8 @@ def backup_before_delete(log: ShotLog, session: Session) -> Path:
     folder = Path(log.path).parent / "deleted"
     folder.mkdir(parents=True, exist_ok=True)
     stamp = iso_utc()[:19].replace(":", "").replace("-", "")
-    path = folder / f"{session.name}-{stamp}.json"
+    # a name an older spinrig allowed may hold what a file name cannot ('/', spaces, symbols)
+    path = folder / f"{re.sub(r'[^A-Za-z0-9._-]', '_', session.name)[:64] or 'session'}-{stamp}.json"
     path.write_text(json.dumps(session_document(log, session), indent=1) + "\n", encoding="utf-8")
     return path
 

@@ -520,9 +520,8 @@ class ShotLog:
     def session(self, name: str) -> Session:
         row = self._session_row(name)
         if row is None:
-            known = self.session_names()
-            hint = f"known: {', '.join(known)}" if known else "there are none yet: `rig session new`"
-            raise ShotLogError(f"no session named {name!r} ({hint})")
+            shown = repr(name) if len(name) <= 80 else repr(name[:77] + "...")
+            raise ShotLogError(f"no session named {shown} ({self._unknown_hint(name[:200])})")
         *head, spins_json = row
         try:
             spins = json.loads(spins_json)
@@ -531,6 +530,17 @@ class ShotLog:
         except (TypeError, ValueError, RecursionError) as exc:
             raise self._damaged(f"session {name!r} has unreadable spins ({exc})") from None
         return Session(*head, spins=tuple(spins))
+
+    def _unknown_hint(self, name: str) -> str:
+        """The names close to a mistyped one, and where to see them all."""
+        import difflib
+
+        known = self.session_names()
+        if not known:
+            return "there are none yet: `rig session new`"
+        close = difflib.get_close_matches(name, known, n=3, cutoff=0.6)
+        listed = f"did you mean {' or '.join(repr(c) for c in close)}? " if close else ""
+        return f"{listed}`rig session list` shows them all"
 
     def session_names(self) -> list[str]:
         return [r[0] for r in self.db.execute("SELECT name FROM sessions ORDER BY created_at, id")]

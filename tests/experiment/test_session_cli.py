@@ -62,7 +62,9 @@ def test_bad_names_and_duplicate_or_unknown_sessions_exit_2(xdg):
     assert "not a session name" in one_line_error(rig("session", "new", "no/slash", "--spins", "4"), 2)
     rig_json("--json", "session", "new", "dup", "--spins", "4")
     assert "already exists" in one_line_error(rig("session", "new", "dup", "--spins", "5"), 2)
-    assert "known: dup" in one_line_error(rig("session", "show", "other"), 2)
+    unknown = one_line_error(rig("session", "show", "other"), 2)
+    assert "no session named 'other'" in unknown and "`rig session list`" in unknown and "dup" not in unknown
+    assert "did you mean 'dup'?" in one_line_error(rig("session", "show", "dupp"), 2)
     assert "FILE" in one_line_error(rig("session", "import"), 2)
 
 
@@ -83,6 +85,44 @@ def _measured_session(name="m"):
             )
             log.record_measurement(shot, distance_m=dist, spin_hz=spin, spin_source="motors", entry=f"{dist}")
         log.record_skip(s, log.plan(s)[0], note="extra record kept for the audit trail")
+
+
+OLD_NAME = "weird name $(id)"  # an older spinrig took any name
+
+
+def _with_old_name(name="m"):
+    with ShotLog() as log:  # as an older spinrig wrote it: today's rule for new names never ran
+        log.db.execute("UPDATE sessions SET name = ? WHERE name = ?", (OLD_NAME, name))
+
+
+def test_a_session_whose_name_breaks_todays_rule_can_still_be_used(xdg, tmp_path):
+    _measured_session()
+    _with_old_name()
+    assert rig_json("session", "show", OLD_NAME, "--json")["session"]["name"] == OLD_NAME
+    assert rig("report", OLD_NAME).exit_code == 0
+    exported = rig("session", "export", OLD_NAME, "--json")
+    assert exported.exit_code == 0 and len(json.loads(exported.stdout)["shots"]) == 5
+    refused = one_line_error(rig("session", "delete", OLD_NAME), 2)
+    assert "`rig session rename 'weird name $(id)' NEW`" in refused
+    assert "not a session name" in one_line_error(rig("session", "rename", OLD_NAME, "still weird", "--yes"), 2)
+    assert rig("session", "rename", OLD_NAME, "tidy", "--yes").exit_code == 0
+    assert rig_json("session", "list", "--json")[0]["name"] == "tidy"
+    _with_old_name("tidy")
+    deleted = rig_json("--json", "session", "delete", OLD_NAME, "--force", "--yes")
+    backup = deleted["backup"]
+    assert deleted["shots"] == 5 and "/" not in backup.rsplit("/", 1)[1].removeprefix("weird_name___id_")
+    assert backup.rsplit("/", 1)[1].startswith("weird_name___id_-")
+    assert rig_json("session", "list", "--json") == []
+    assert "not a session name" in one_line_error(rig("session", "import", backup), 2)
+    assert rig("session", "import", backup, "--name", "restored").exit_code == 0
+    assert rig_json("session", "export", "restored", "--json")["shots"] == json.loads(exported.stdout)["shots"]
+
+
+def test_the_restore_hint_of_a_deleted_old_name_asks_for_a_new_name(xdg):
+    _measured_session()
+    _with_old_name()
+    said = rig("session", "delete", OLD_NAME, "--force", "--yes")
+    assert said.exit_code == 0 and "--name NEW (letters, digits" in said.stdout, said.output
 
 
 def test_export_json_then_import_reproduces_every_record(xdg, tmp_path):

@@ -194,7 +194,9 @@ def test_session_names_are_unique_and_unknown_names_list_the_known_ones(tmp_path
         _new_session(log, "first")
         with pytest.raises(ShotLogError, match="already exists"):
             _new_session(log, "first")
-        with pytest.raises(ShotLogError, match="known: first"):
+        with pytest.raises(ShotLogError, match="did you mean 'first'"):
+            log.session("frist")
+        with pytest.raises(ShotLogError, match="`rig session list` shows them all"):
             log.session("second")
 
 

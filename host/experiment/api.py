@@ -32,7 +32,7 @@ class Log:
     """An open shot log; use it as a context manager (or call close())."""
 
     def __init__(self, path: str | Path | None = None):
-        self._log = ShotLog(path, create=False)
+        self._log = ShotLog(path, readonly=True)
         self.path = self._log.path
 
     def __enter__(self) -> Log:

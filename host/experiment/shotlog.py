@@ -49,6 +49,10 @@ class NoShotLog(ShotLogError):
         )
 
 
+class LogNotWritable(ShotLogError):
+    """A write the file, its folder or its disk refuses (read-only, full, locked by another process)."""
+
+
 class SessionExists(ShotLogError):
     """A new session would take the name of one in the log."""
 
@@ -311,7 +315,7 @@ class ShotLog:
         """A writer needs the file and its folder (SQLite keeps its journal beside the log)."""
         for place in (self.path, self.path.parent):
             if place.exists() and not os.access(place, os.W_OK):
-                raise ShotLogError(
+                raise LogNotWritable(
                     f"cannot write to the shot log {self.path}: {place} is read-only (a read-only mount or "
                     "file); reading commands still work, or choose a writable log with --db"
                 )
@@ -372,30 +376,59 @@ class ShotLog:
         if version == SCHEMA_VERSION:
             self._check_schema()
         elif self.readonly:
-            raise ShotLogError(
-                f"{self.path} uses shot-log schema v{version} and this spinrig reads v{SCHEMA_VERSION}: "
-                f"any command that writes (e.g. `rig session new`) upgrades it, where the file is writable"
-            )
+            self._upgrade_for_reading()
+            return
         if self.readonly:
             return
         db.execute("PRAGMA foreign_keys=ON")
         if version < SCHEMA_VERSION:
-            try:
-                with self.transaction():  # every step and the final check, or nothing
-                    for step in range(version, SCHEMA_VERSION):
-                        MIGRATIONS[step](db)
-                        db.execute(f"PRAGMA user_version = {step + 1}")
-                    db.execute(f"PRAGMA application_id = {APPLICATION_ID}")
-                    self._check_schema()
-            except sqlite3.DatabaseError as exc:
-                if _write_refused(exc):
-                    raise self._write_error(exc) from None
-                raise self._damaged(f"schema v{version} does not upgrade: {exc}") from None
+            self._migrate(version)
         try:
             db.execute("PRAGMA journal_mode=WAL")
             db.execute("PRAGMA synchronous=FULL")
         except sqlite3.DatabaseError as exc:
             raise self._write_error(exc) from None
+
+    def _migrate(self, version: int) -> None:
+        """Every migration from `version` on and the final check, in one transaction, or nothing."""
+        db = self.db
+        try:
+            with self.transaction():
+                for step in range(version, SCHEMA_VERSION):
+                    MIGRATIONS[step](db)
+                    db.execute(f"PRAGMA user_version = {step + 1}")
+                db.execute(f"PRAGMA application_id = {APPLICATION_ID}")
+                self._check_schema()
+        except sqlite3.DatabaseError as exc:
+            if _write_refused(exc):
+                raise self._write_error(exc) from None
+            raise self._damaged(f"schema v{version} does not upgrade: {exc}") from None
+
+    def _upgrade_for_reading(self) -> None:
+        """A reader meeting an older schema: the file upgraded in place as a writer would (in the
+        writer's transaction) where it may be written, else an upgraded copy in memory, so a
+        read-only or full log stays readable and unchanged."""
+        may_write = all(os.access(place, os.W_OK) for place in (self.path, self.path.parent))
+        if may_write:
+            try:
+                ShotLog(self.path, create=False).close()
+            except LogNotWritable:
+                pass  # read-only after all, full, or busy: read a copy
+            else:
+                self.db.close()
+                self.db = self._connect(readonly=True)
+                self._check_and_migrate()
+                return
+        copy = sqlite3.connect(":memory:", isolation_level=None)
+        try:
+            self.db.backup(copy)
+        except sqlite3.DatabaseError as exc:
+            copy.close()
+            raise self._damaged(str(exc)) from None
+        self.db.close()
+        self.db = copy
+        version = copy.execute("PRAGMA user_version").fetchone()[0]
+        self._migrate(version)
 
     def _check_schema(self) -> None:
         """Every table and column this spinrig uses is there (a hand-edited or half-copied log is not)."""
@@ -414,15 +447,15 @@ class ShotLog:
         """Why a write to the log failed, in words the user can act on."""
         text = str(exc).lower()
         if "full" in text:
-            return ShotLogError(f"cannot write to the shot log {self.path}: the disk is full; free space and retry")
+            return LogNotWritable(f"cannot write to the shot log {self.path}: the disk is full; free space and retry")
         if "readonly" in text or "read-only" in text:
-            return ShotLogError(
+            return LogNotWritable(
                 f"cannot write to the shot log {self.path}: it is read-only (a read-only mount or file); "
                 "choose a writable one with --db"
             )
         if "locked" in text or "busy" in text:
-            return ShotLogError(f"the shot log {self.path} is locked by another process: retry when it is done")
-        return ShotLogError(f"cannot write to the shot log {self.path}: {_reason(exc)}")
+            return LogNotWritable(f"the shot log {self.path} is locked by another process: retry when it is done")
+        return LogNotWritable(f"cannot write to the shot log {self.path}: {_reason(exc)}")
 
     def transaction(self):
         return _Transaction(self)

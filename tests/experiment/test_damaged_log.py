@@ -7,10 +7,11 @@ import subprocess
 import sys
 
 import pytest
-from experiment_support import one_line_error, rig, rig_json, xdg  # noqa: F401  (fixture)
+from experiment_support import FIXTURES, one_line_error, rig, rig_json, xdg  # noqa: F401  (fixture)
 
 import spinrig.host.experiment.campaign as campaign
-from spinrig.host.experiment.shotlog import ShotLog, ShotLogError
+from spinrig.host.experiment import api
+from spinrig.host.experiment.shotlog import SCHEMA_VERSION, ShotLog, ShotLogError
 
 UNSHARE = shutil.which("unshare")
 
@@ -169,3 +170,54 @@ def test_notes_and_names_reach_the_terminal_without_their_escape_codes(xdg, tmp_
     assert "note: ball 3 \\x1b]0;owned\\x07 \\x1b[2J\\u202eevil" in shown
     assert "old\\x1b[31m" in listed
     assert rig_json("session", "show", "sweep", "--json", "--db", path)["session"]["note"] == note
+
+
+def _v1_log(path):
+    raw = sqlite3.connect(path)
+    raw.executescript((FIXTURES / "shotlog_v1.sql").read_text())
+    raw.close()
+    return path
+
+
+def test_readers_upgrade_an_older_writable_log_in_place_as_a_writer_would(xdg, tmp_path):
+    path = _v1_log(tmp_path / "old.sqlite3")
+    listed = rig_json("session", "list", "--json", "--db", path)
+    assert [(r["name"], r["planned"], r["measured"]) for r in listed] == [("court-march", 4, 3)]
+    with sqlite3.connect(path) as db:
+        assert db.execute("PRAGMA user_version").fetchone()[0] == SCHEMA_VERSION
+        assert db.execute("PRAGMA journal_mode").fetchone()[0] == "wal"
+    assert "court-march" in rig("report", "court-march", "--db", path).stdout
+
+
+@pytest.mark.skipif(UNSHARE is None, reason="needs unshare(1)")
+def test_readers_read_an_older_log_on_a_read_only_mount_from_an_upgraded_copy(xdg, tmp_path):
+    folder = tmp_path / "ro"
+    folder.mkdir()
+    path = _v1_log(folder / "old.sqlite3")
+    before = _digest(path)
+    api_script = (
+        "from spinrig.host.experiment import api\n"
+        f"with api.open_log({str(path)!r}) as log: print([s.spin_hz for s in log.shots('court-march')])"
+    )
+    result = _in_namespace(
+        f"mount --bind -o ro {folder} {folder}\n"
+        f"RIG session list --db {path}\n"
+        f"RIG report court-march --db {path} --format csv\n"
+        f"{sys.executable} -c \"{api_script}\"",
+        tmp_path,
+    )
+    assert result.returncode == 0, result.stderr
+    assert "court-march" in result.stdout and "3/4" in result.stdout, result.stdout
+    assert "\nsetting_hz," in result.stdout, result.stdout
+    assert "[-10.0, -8.57, 7.0]" in result.stdout
+    assert _digest(path) == before and sorted(p.name for p in folder.iterdir()) == ["old.sqlite3"]
+
+
+def test_the_python_api_opens_the_log_read_only(xdg, tmp_path):
+    path = _v1_log(tmp_path / "old.sqlite3")
+    with api.open_log(path) as log:  # an older log is upgraded as by any reader, then read
+        assert log.session_names() == ["court-march"]
+        with pytest.raises(ShotLogError, match="read-only|readonly"):
+            with log._log.transaction() as db:
+                db.execute("DELETE FROM shots")
+    assert len(rig_json("session", "export", "court-march", "--json", "--db", path)["shots"]) == 3

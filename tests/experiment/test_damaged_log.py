@@ -203,7 +203,7 @@ def test_readers_read_an_older_log_on_a_read_only_mount_from_an_upgraded_copy(xd
         f"mount --bind -o ro {folder} {folder}\n"
         f"RIG session list --db {path}\n"
         f"RIG report court-march --db {path} --format csv\n"
-        f"{sys.executable} -c \"{api_script}\"",
+        f'{sys.executable} -c "{api_script}"',
         tmp_path,
     )
     assert result.returncode == 0, result.stderr

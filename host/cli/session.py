@@ -631,6 +631,77 @@ class FigureSize(click.ParamType):
 
 
 REPORT_FORMATS = ("text", "md", "latex", "csv", "json")
+GRAPH_SIZE, GRAPH_DPI = (10, 7), 130  # Graph 4's size (in) and PNG resolution unless told
+MAX_GRAPH_MPX = 40  # megapixels of a Graph 4 PNG (50x50 in at 600 dpi would be 900 Mpx, ~3.6 GB)
+
+
+def _check_graph_pixels(size, dpi) -> None:
+    width, height = size or GRAPH_SIZE
+    dots = dpi or GRAPH_DPI
+    mpx = width * dots * height * dots / 1e6
+    if mpx > MAX_GRAPH_MPX:
+        raise click.UsageError(
+            f"--size {width:g}x{height:g} at --dpi {dots} is {mpx:,.0f} Mpx: Graph 4's PNG may have at most "
+            f"{MAX_GRAPH_MPX} Mpx, give a smaller --size or --dpi"
+        )
+
+
+class BundleFolder(click.ParamType):
+    """The folder `report --bundle` writes: not empty, not a file, its parent exists, writable.
+
+    Checked when the command line is read, before the fit; the probe leaves nothing behind.
+    Whether an existing folder may be written into (empty, an earlier bundle, or --force) is
+    checked by the command, before it opens the log.
+    """
+
+    name = "DIR"
+
+    def convert(self, value, param, ctx):
+        import os
+
+        if isinstance(value, Path):
+            return value
+        text = str(value)
+        if not text.strip():
+            self.fail("empty folder name: give the folder to write the bundle into", param, ctx)
+        folder = Path(text)
+        try:
+            folder.stat()
+        except FileNotFoundError:
+            pass
+        except OSError as exc:  # a name too long, a parent that is a file ...
+            self.fail(f"cannot write {text}: {exc.strerror or exc}", param, ctx)
+        if folder.exists() and not folder.is_dir():
+            self.fail(f"{text} is a file: give a folder", param, ctx)
+        parent = folder.absolute().parent
+        if not folder.exists() and not parent.is_dir():
+            self.fail(f"folder {parent} does not exist: create it first or give another folder", param, ctx)
+        try:  # can the bundle be written there?
+            if folder.exists():
+                probe = folder / f".rig-report-probe-{os.getpid()}"
+                probe.open("xb").close()
+                probe.unlink()
+            else:
+                folder.mkdir()
+                folder.rmdir()
+        except OSError as exc:
+            self.fail(f"cannot write into {text}: {exc.strerror or exc}", param, ctx)
+        return folder
+
+
+def _check_bundle_target(folder: Path, force: bool) -> None:
+    """A non-empty folder is written into only when it holds an earlier bundle, or with --force."""
+    import spinrig.host.experiment.lab_report as lab
+
+    try:
+        empty = not folder.exists() or not any(folder.iterdir())
+    except OSError as exc:
+        raise errors.BadInput(f"--bundle {folder}: cannot read the folder ({exc.strerror or exc})") from None
+    if not (empty or force or lab.is_bundle(folder)):
+        raise errors.BadInput(
+            f"--bundle {folder}: the folder holds other files (it is not an earlier bundle of `rig report`): "
+            "give an empty or new folder, or --force to write into it (its files of the bundle's names are replaced)"
+        )
 
 
 @click.command("report")
@@ -660,17 +731,23 @@ REPORT_FORMATS = ("text", "md", "latex", "csv", "json")
 )
 @click.option(
     "--bundle",
-    type=click.Path(file_okay=False, path_type=Path),
+    type=BundleFolder(),
     metavar="DIR",
-    help="Write what a lab report needs into DIR: table (CSV, Markdown), Graph 4 (PNG, PDF), "
-    "calibration, raw shots, a README.",
+    help="Write what a lab report needs into DIR (new, empty, or an earlier bundle): table (CSV, "
+    "Markdown), Graph 4 (PNG, PDF), calibration, raw shots, a README.",
 )
+@click.option("--force", is_flag=True, help="With --bundle: write into a folder that holds other files.")
 @click.option("--title", help="Graph 4's title.")
-@click.option("--size", type=FigureSize(), metavar="WxH", help="Graph 4's size in inches, e.g. 8x6 (default 10x7).")
+@click.option(
+    "--size",
+    type=FigureSize(),
+    metavar="WxH",
+    help=f"Graph 4's size in inches, e.g. 8x6 (default 10x7; a PNG has at most {MAX_GRAPH_MPX} Mpx).",
+)
 @click.option("--dpi", type=click.IntRange(50, 600), help="Graph 4's PNG resolution (default 130).")
 @db_option
 @pass_options
-def report(options, name, sim_options, compare, fmt, as_csv, plot, bundle, title, size, dpi, db):
+def report(options, name, sim_options, compare, fmt, as_csv, plot, bundle, force, title, size, dpi, db):
     """Per setting: mean spin and distance, (max-min)/2 and standard deviation, model, residual.
 
     The model is evaluated at each setting's mean measured spin (as Graph 4 plots the points
@@ -694,6 +771,12 @@ def report(options, name, sim_options, compare, fmt, as_csv, plot, bundle, title
     if len(chosen) > 1:
         raise click.UsageError(f"choose one output format, not {' and '.join(sorted(chosen))}")
     fmt = chosen.pop() if chosen else "text"
+    if force and not bundle:
+        raise click.UsageError("--force goes with --bundle DIR")
+    if bundle or (plot and plot.suffix.lower() not in (".pdf", ".svg")):
+        _check_graph_pixels(size, dpi)
+    if bundle:
+        _check_bundle_target(bundle, force)
     with ShotLog(db, readonly=True) as log:
         s = log.session(name)
         shots = rep.measured_shots(log, s)
@@ -747,8 +830,6 @@ def _bundle(folder, s, rows, sim_options, draw, export, db):
     import spinrig.host.experiment.report as rep
     from spinrig.sim import FitError
 
-    if folder.exists() and not folder.is_dir():
-        raise errors.BadInput(f"--bundle {folder}: a file of that name exists: give a folder")
     with ShotLog(db, readonly=True) as log:
         try:
             result = cal.fit_session(

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import re
 from pathlib import Path
 
 from spinrig.host.experiment.report import SettingSummary, as_csv, fixed
@@ -96,6 +97,19 @@ Written by `rig report {name} --bundle` on {date}. The model is {model}.
 """
 
 
+BUNDLE_MARK = re.compile(r"# .*: lab report files\n\nWritten by `rig report .* --bundle` on ")
+
+
+def is_bundle(folder: Path) -> bool:
+    """Whether `folder` holds a bundle written earlier (its README.md is the one write_bundle writes)."""
+    try:
+        with open(folder / "README.md", encoding="utf-8", errors="replace") as readme:
+            head = readme.read(1000)
+    except OSError:
+        return False
+    return BUNDLE_MARK.match(head) is not None
+
+
 def write_bundle(folder: Path, *, session, rows, table_title, model, plot, export, calibration) -> list[Path]:
     """The files a student hands in, written into `folder`; their paths.
 
@@ -104,7 +118,7 @@ def write_bundle(folder: Path, *, session, rows, table_title, model, plot, expor
     """
     from spinrig.host.base.clock import iso_utc
 
-    folder.mkdir(parents=True, exist_ok=True)
+    folder.mkdir(exist_ok=True)  # its parent exists: `rig report` checked the folder first
     written = []
 
     def put(name, text):

@@ -123,6 +123,52 @@ def test_the_bundle_holds_what_a_student_hands_in(essay, tmp_path):
     assert again.exit_code == 0 and "27 measured shots" in again.stdout
 
 
+def test_the_bundle_folder_is_checked_before_the_fit_and_a_users_folder_is_not_overwritten(essay, tmp_path):
+    mine = tmp_path / "notes"
+    mine.mkdir()
+    (mine / "README.md").write_text("my own notes\n")
+    line = one_line_error(rig("report", "essay", "--bundle", mine), 2)
+    assert "holds other files" in line and "--force" in line
+    assert [p.name for p in mine.iterdir()] == ["README.md"] and (mine / "README.md").read_text() == "my own notes\n"
+    assert "empty folder name" in one_line_error(rig("report", "essay", "--bundle", ""), 2)
+    missing = tmp_path / "no" / "such"
+    line = one_line_error(rig("report", "essay", "--bundle", missing), 2)
+    assert f"folder {tmp_path / 'no'} does not exist" in line and not (tmp_path / "no").exists()
+    (tmp_path / "file").write_text("x")
+    assert "is a file" in one_line_error(rig("report", "essay", "--bundle", tmp_path / "file"), 2)
+    # refused before the log is read: a missing log is not even opened
+    before_log = one_line_error(rig("report", "nosuch", "--bundle", mine, "--db", tmp_path / "none.sqlite3"), 2)
+    assert "holds other files" in before_log
+    assert "--force goes with --bundle" in one_line_error(rig("report", "essay", "--force"), 2)
+
+
+def test_an_earlier_bundle_is_rewritten_and_force_writes_into_another_folder(essay, tmp_path):
+    folder = tmp_path / "hand-in"
+    assert rig("report", "essay", "--bundle", folder, "--dpi", "50").exit_code == 0
+    (folder / "extra.txt").write_text("kept")
+    again = rig("report", "essay", "--bundle", folder, "--dpi", "50")
+    assert again.exit_code == 0, again.stderr
+    assert (folder / "extra.txt").read_text() == "kept"
+    mine = tmp_path / "notes"
+    mine.mkdir()
+    (mine / "todo.txt").write_text("mine")
+    forced = rig("report", "essay", "--bundle", mine, "--force", "--dpi", "50")
+    assert forced.exit_code == 0, forced.stderr
+    assert (mine / "todo.txt").read_text() == "mine" and (mine / "table.csv").is_file()
+
+
+@pytest.mark.parametrize(
+    "args",
+    [("--size", "50x50", "--dpi", "600"), ("--size", "50x50"), ("--size", "20x20", "--dpi", "400")],
+)
+def test_graph4_png_is_capped_in_pixels(essay, tmp_path, args):
+    for target in (("--plot", tmp_path / "g.png"), ("--bundle", tmp_path / "b")):
+        line = one_line_error(rig("report", "essay", *target, *args), 2)
+        assert "at most 40 Mpx" in line, line
+    assert not (tmp_path / "g.png").exists() and not (tmp_path / "b").exists()
+    assert rig("report", "essay", "--plot", tmp_path / "g.pdf", *args).exit_code == 0  # a PDF is drawn as vectors
+
+
 def test_graph4_pdf_first_page_renders(essay, tmp_path):
     """pdftoppm (poppler-utils, installed by make setup) renders the PDF's first page as a PNG."""
     pdf = tmp_path / "graph4.pdf"

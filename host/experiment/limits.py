@@ -6,6 +6,7 @@ stores nothing (ShotLog.create_session runs `check_session` before its transacti
 
 from __future__ import annotations
 
+import json
 import math
 import re
 from datetime import datetime
@@ -34,6 +35,8 @@ MAX_NOTE = 2000  # characters of free text
 MAX_WORD = 200  # characters of a short text field (entry, source, timestamps)
 SEED_MAX = 2**63 - 1  # SQLite's INTEGER
 MAX_IMPORT_BYTES = 64 * 1024 * 1024
+MAX_VIDEO_JSON = 256 * 1024  # characters of a shot's video analysis (a real one is 1-3 kB)
+MAX_PATH = 4096  # characters of a video's path
 
 
 def refuse(field: str, problem: str) -> ShotLogError:
@@ -157,6 +160,60 @@ _WHOLE = {"position": (0, MAX_SETTINGS * MAX_TRIALS), "trial": (1, MAX_TRIALS), 
 _WHOLE["device_shot"] = (0, DEVICE_SHOT_MAX)
 
 
+def video_analysis(value, field: str) -> str:
+    """A shot's stored video analysis: the JSON object `rig measure video --json` prints."""
+    text(value, field, MAX_VIDEO_JSON)
+    try:
+        doc = json.loads(value)
+    except (ValueError, RecursionError):
+        raise refuse(field, "not a JSON document (the analysis `rig measure video --json` prints)") from None
+    if not isinstance(doc, dict):
+        raise refuse(field, f"{short(doc)} is not a video analysis (a JSON object)")
+    return value
+
+
+def shot_value(key: str, value, field: str, *, statuses, spin_sources):
+    """One field of a shot record, typed and range-checked by its kind."""
+    if key in _SPINS:
+        return spin(value, field)
+    if key in _DISTANCES:
+        metres = number(value, field)
+        if not 0 < metres <= MAX_DISTANCE_M:
+            raise refuse(field, f"{metres:g} m is not a distance between 0 and {MAX_DISTANCE_M:g} m")
+        return metres
+    if key in _MOTOR_SPEEDS:
+        hz = number(value, field)
+        if abs(hz) > MOTOR_LIMIT_HZ:
+            raise refuse(field, f"{hz:g} Hz is beyond the motors' {MOTOR_LIMIT_HZ:g} Hz")
+        return hz
+    if key == "predicted_m":
+        metres = number(value, field)
+        if not 0 <= metres <= 10 * MAX_DISTANCE_M:
+            raise refuse(field, f"{metres:g} m is not a predicted distance")
+        return metres
+    if key in _WHOLE:
+        return integer(value, field, *_WHOLE[key])
+    if key in _TIMES:
+        return timestamp(value, field)
+    if key == "status":
+        return choice(value, field, statuses)
+    if key == "spin_source":
+        return choice(value, field, spin_sources)
+    if key == "video_json":
+        return video_analysis(value, field)
+    if key == "video_path":
+        return text(value, field, MAX_PATH)
+    return text(value, field, MAX_NOTE)
+
+
+def check_values(values: dict, where: str, *, statuses, spin_sources) -> None:
+    """What a write method of the shot log stores, checked as an import would check it (so every
+    record the log holds exports and imports again); None leaves a field as it is."""
+    for key, value in values.items():
+        if value is not None:
+            shot_value(key, value, f"{where}: {key}", statuses=statuses, spin_sources=spin_sources)
+
+
 def check_shot(raw, where: str, *, fields, statuses, spin_sources) -> dict:
     """One imported shot record with typed values, refusing what a measurement cannot be."""
     if not isinstance(raw, dict):
@@ -168,31 +225,7 @@ def check_shot(raw, where: str, *, fields, statuses, spin_sources) -> dict:
     for key, value in raw.items():
         if key in ("session", "id") or value is None or value == "":
             continue
-        field = f"{where}: {key}"
-        if key in _SPINS:
-            shot[key] = spin(value, field)
-        elif key in _DISTANCES:
-            shot[key] = number(value, field)
-            if not 0 < shot[key] <= MAX_DISTANCE_M:
-                raise refuse(field, f"{shot[key]:g} m is not a distance between 0 and {MAX_DISTANCE_M:g} m")
-        elif key in _MOTOR_SPEEDS:
-            shot[key] = number(value, field)
-            if abs(shot[key]) > MOTOR_LIMIT_HZ:
-                raise refuse(field, f"{shot[key]:g} Hz is beyond the motors' {MOTOR_LIMIT_HZ:g} Hz")
-        elif key == "predicted_m":
-            shot[key] = number(value, field)
-            if not 0 <= shot[key] <= 10 * MAX_DISTANCE_M:
-                raise refuse(field, f"{shot[key]:g} m is not a predicted distance")
-        elif key in _WHOLE:
-            shot[key] = integer(value, field, *_WHOLE[key])
-        elif key in _TIMES:
-            shot[key] = timestamp(value, field)
-        elif key == "status":
-            shot[key] = choice(value, field, statuses)
-        elif key == "spin_source":
-            shot[key] = choice(value, field, spin_sources)
-        else:
-            shot[key] = text(value, field, MAX_NOTE)
+        shot[key] = shot_value(key, value, f"{where}: {key}", statuses=statuses, spin_sources=spin_sources)
     for key in ("setting_hz", "trial"):
         if key not in shot:
             raise refuse(where, f"{key} is missing")

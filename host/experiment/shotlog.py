@@ -603,6 +603,10 @@ class ShotLog:
         reason = exc if isinstance(exc, ShotLogError) else self._write_error(exc)
         return ShotLogError(f"{reason}: {consequence}")
 
+    def _check(self, shot_id: int, **values) -> None:
+        """The import's checks on what a measurement stores: ShotLogError (one line), nothing stored."""
+        limits.check_values(values, f"shot {shot_id}", statuses=SHOT_STATUSES, spin_sources=SPIN_SOURCES)
+
     def _insert_shot(self, session: Session, slot: Slot, **values) -> int:
         values.setdefault("recorded_at", iso_utc())
         cols = ["session_id", "position", "setting_hz", "trial", *values]
@@ -710,6 +714,16 @@ class ShotLog:
     ) -> None:
         if spin_source not in SPIN_SOURCES:
             raise ValueError(f"spin_source must be one of {SPIN_SOURCES}")
+        self._check(
+            shot_id,
+            distance_m=distance_m,
+            spin_hz=spin_hz,
+            first_bounce_m=first_bounce_m,
+            entry=entry,
+            note=note,
+            video_path=video_path,
+            video_json=video_json,
+        )
         with self.transaction():
             changed = self.db.execute(
                 "UPDATE shots SET status = 'ok', distance_m = ?, spin_hz = ?, spin_source = ?, first_bounce_m = ?,"
@@ -734,6 +748,9 @@ class ShotLog:
     def attach_video(self, shot_id: int, video_path: str, video_json: str, measured: dict | None = None) -> None:
         """Store a measured shot's video and its analysis; `measured` (distance_m, first_bounce_m,
         spin_hz) also replaces the shot's numbers with the video's, spin_source becoming 'video'."""
+        self._check(shot_id, video_path=video_path, video_json=video_json)
+        if measured:
+            self._check(shot_id, **{k: measured.get(k) for k in ("distance_m", "first_bounce_m", "spin_hz")})
         with self.transaction():
             self.db.execute(
                 "UPDATE shots SET video_path = ?, video_json = ? WHERE id = ? AND status = 'ok'",

@@ -1,11 +1,12 @@
 """`rig session new/list/show/export/import` and `rig measure`: parsing, output, files, exit codes."""
 
 import json
+import re
 
 import pytest
 from experiment_support import one_line_error, rig, rig_json, xdg  # noqa: F401  (fixture)
 
-from spinrig.host.experiment.shotlog import ShotLog
+from spinrig.host.experiment.shotlog import ShotLog, ShotLogError
 
 
 def test_new_plans_every_setting_times_trials_and_show_lists_the_plan(xdg):
@@ -266,3 +267,120 @@ def test_an_inconsistent_document_is_refused_whole(xdg, tmp_path):
     path.write_text(json.dumps(doc))
     assert "not in the plan" in one_line_error(rig("session", "import", path, "--name", "copy"), 2)
     assert [r["name"] for r in rig_json("session", "list", "--json")] == ["m"]
+
+
+def _analysis_json(video):
+    """A video analysis as `rig measure video --json` prints it (the same keys, plausible values)."""
+    from spinrig.host.experiment.video.analysis import VideoResult
+
+    def fitted(value):  # a fit's number, unrounded as the analysis leaves it
+        return value * (1 + 1 / 3e4) + 1e-9 / 7
+
+    bounce = {
+        key: fitted(value)
+        for key, value in dict(t_s=0.61, x_m=2.114, vx_in=3.21, vy_in=-2.95, vx_out=2.71, vy_out=1.84).items()
+    }
+    bounce |= {"e_y": fitted(0.624), "mu": fitted(0.412)}
+    bounces = [
+        {**bounce, "unc_m": fitted(0.021)},
+        {**bounce, "t_s": fitted(1.12), "x_m": fitted(3.431), "unc_m": fitted(0.034)},
+        {**bounce, "t_s": fitted(1.49), "x_m": fitted(4.02), "e_y": None, "mu": None, "unc_m": fitted(0.041)},
+    ]
+    result = VideoResult(
+        file=str(video),
+        fps=240.0,
+        fps_source="--fps",
+        frames=412,
+        width=1920,
+        height=1080,
+        scale_px_per_m=fitted(321.44),
+        scale_source="ball",
+        ball_radius_px=fitted(10.45),
+        origin_px=[121.5, 811.25],
+        origin_source="first-seen",
+        launch_frame=14,
+        launch_speed_mps=fitted(5.612),
+        launch_angle_deg=fitted(31.7),
+        spin_hz=fitted(-9.61),
+        spin_unc_hz=fitted(0.12),
+        spin_after_hz=fitted(-3.02),
+        spin_after_unc_hz=fitted(0.35),
+        first_bounce_m=bounces[0]["x_m"],
+        first_bounce_unc_m=bounces[0]["unc_m"],
+        second_bounce_m=bounces[1]["x_m"],
+        second_bounce_unc_m=bounces[1]["unc_m"],
+        bounces=bounces,
+        warnings=[
+            "no --ruler or --scale: the scale (321.4 px/m) is estimated from the ball's 65 mm diameter, +-3.1 %: "
+            "give --ruler for millimetres",
+            "the ball was not seen at rest in the launcher: distances are from where it was first seen",
+            "bounce 2: the ball left it rolling, so friction stopped early: mu >= 0.412",
+            "the file says 30 fps: a phone's slow motion is often stored so; give the capture rate with --fps "
+            "(e.g. --fps 240) or every speed and spin is off",
+        ],
+        analysis_s=fitted(1.84),
+    )
+    return json.dumps(result.to_dict())
+
+
+def test_a_session_with_video_measured_shots_survives_export_delete_import(xdg, tmp_path):
+    from spinrig.host.experiment.limits import MAX_NOTE
+
+    rig_json("--json", "session", "new", "v", "--spins", "-10,10", "--trials", "1")
+    video = tmp_path / "campaign videos" / "court 2" / "sweep-2026-05-01-shot-0001.mp4"
+    analysis = _analysis_json(video)
+    assert len(analysis) > MAX_NOTE  # longer than any free text field may be
+    with ShotLog() as log:
+        s = log.session("v")
+        first, second = log.plan(s)
+        kw = dict(motor_a_hz=-10.0, motor_b_hz=-10.0, valve_ms=0, device_shot=1, predicted_m=3.4)
+        shot = log.record_firing(s, first, target_hz=-10.0, **kw)
+        log.record_measurement(
+            shot,
+            distance_m=3.431,
+            spin_hz=-9.61,
+            spin_source="video",
+            first_bounce_m=2.114,
+            entry=f"video:{video}",
+            video_path=str(video),
+            video_json=analysis,
+        )
+        typed = log.record_firing(s, second, target_hz=10.0, **{**kw, "device_shot": 2})
+        log.record_measurement(typed, distance_m=3.0, spin_hz=10.0, spin_source="motors", entry="3.0")
+        log.attach_video(typed, str(video), analysis, {"distance_m": 3.05, "first_bounce_m": 2.0, "spin_hz": 9.8})
+    exported = rig_json("session", "export", "v", "--json")
+    backup = rig_json("--json", "session", "delete", "v", "--force", "--yes")["backup"]
+    assert rig("session", "import", backup).exit_code == 0
+    assert rig_json("session", "export", "v", "--json") == exported
+    assert [json.loads(s["video_json"]) for s in exported["shots"]] == [json.loads(analysis)] * 2
+
+
+@pytest.mark.parametrize(
+    "change, fragment",
+    [
+        ({"video_json": "not json"}, "video_json: not a JSON document"),
+        ({"video_json": "[1, 2]"}, "is not a video analysis"),
+        ({"video_json": json.dumps({"warnings": ["x" * 300_000]})}, "at most 262144"),
+        ({"video_path": "v" * 5000}, "video_path: 5000 characters"),
+        ({"distance_m": 250.0}, "distance_m: 250 m is not a distance"),
+        ({"spin_hz": float("nan")}, "spin_hz: nan is not a finite number"),
+        ({"note": "n" * 3000}, "note: 3000 characters"),
+    ],
+)
+def test_a_measurement_is_checked_as_an_import_would_check_it_and_nothing_stored(xdg, change, fragment):
+    rig_json("--json", "session", "new", "v", "--spins", "-10", "--trials", "1")
+    with ShotLog() as log:
+        s = log.session("v")
+        (slot,) = log.plan(s)
+        shot = log.record_firing(
+            s, slot, target_hz=-10.0, motor_a_hz=-10.0, motor_b_hz=-10.0, valve_ms=0, device_shot=1, predicted_m=3.4
+        )
+        values = {"distance_m": 3.4, "spin_hz": -9.6, "spin_source": "video", "video_path": "a.mp4", "video_json": "{}"}
+        with pytest.raises(ShotLogError, match=re.escape(fragment)):
+            log.record_measurement(shot, **{**values, **change})
+        assert [r.status for r in log.shots(s)] == ["pending"]
+        log.record_measurement(shot, **values)
+        if "distance_m" not in change and "spin_hz" not in change and "note" not in change:
+            with pytest.raises(ShotLogError, match=re.escape(fragment)):
+                log.attach_video(shot, change.get("video_path", "a.mp4"), change.get("video_json", "{}"))
+        assert log.shots(s)[0].video_json == "{}"

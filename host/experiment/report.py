@@ -165,6 +165,7 @@ JSON_FIELDS = (
     "distance_unc_m",
     "distance_std_m",
     "first_bounce_m",
+    "first_bounce_n",
     "predicted_m",
     "residual_m",
 )

@@ -2,6 +2,8 @@
 Markdown/LaTeX tables, the hand-in bundle, a session's own Table 4 beside the models, deleting and
 renaming sessions, one distance notation, and the shot log from Python."""
 
+import csv
+import io
 import json
 import re
 import subprocess
@@ -78,6 +80,17 @@ def test_report_as_markdown_has_units_and_n_in_its_headings(firsts):
     assert "| setting (Hz) | n | spin (Hz) |" in head and "| 1st bounce (m) | n 1st bounce |" in head
     body = [line for line in lines if line.startswith("| 4.00")]
     assert body and body[0].split("|")[10].strip() == "1"
+
+
+def test_the_first_bounce_count_is_in_every_format_and_the_bundle(firsts, tmp_path):
+    by_setting = {r["setting_hz"]: r for r in rig_json("report", "firsts", "--json")}
+    assert (by_setting[4.0]["first_bounce_m"], by_setting[4.0]["first_bounce_n"]) == (2.1, 1)
+    assert (by_setting[-4.0]["first_bounce_m"], by_setting[-4.0]["first_bounce_n"]) == (None, 0)
+    rows = list(csv.DictReader(io.StringIO(rig("report", "firsts", "--format", "csv").stdout)))
+    assert [(r["setting_hz"], r["first_bounce_n"]) for r in rows] == [("-4.0", "0"), ("4.0", "1")]
+    assert rig("report", "firsts", "--bundle", tmp_path / "b", "--dpi", "50").exit_code == 0
+    table = list(csv.DictReader((tmp_path / "b" / "table.csv").open()))
+    assert [r["first_bounce_n"] for r in table] == ["0", "1"]
 
 
 def test_report_as_latex_is_a_table_with_units(essay):

@@ -12,8 +12,10 @@ Order modes:
 from __future__ import annotations
 
 import contextlib
+import hashlib
 import os
 import random
+import sys
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -88,12 +90,12 @@ def done_line(name: str, prog: Progress) -> str:
 def run_lock(db_path: Path, session_name: str):
     """One `session run` per session at a time (two would shoot the same slot twice).
 
-    An OS lock on a file beside the log's real path (symlinks resolved, so every name of the
-    same log takes the same lock): the kernel releases it when the holder exits, however it
-    exits (kill -9 included), so a crashed run never blocks the next one.
+    An OS lock on a file beside the log, named by the log file's identity (device and inode), so
+    every name of the same log (a symlink, a hard link beside it, another letter case on a
+    case-insensitive file system) takes the same lock: the kernel releases it when the holder
+    exits, however it exits (kill -9 included), so a crashed run never blocks the next one.
     """
-    real = Path(db_path).resolve()
-    path = real.with_name(f".{real.name}.{session_name}.run-lock")
+    path = _lock_path(Path(db_path), session_name)
     try:
         handle = open(path, "a+")
     except OSError as exc:
@@ -119,13 +121,29 @@ def run_lock(db_path: Path, session_name: str):
             _unlock(handle)
 
 
+def _lock_path(db_path: Path, session_name: str) -> Path:
+    """The lock file of one session of the log at db_path (which exists: the log is open)."""
+    try:
+        identity = db_path.stat()  # symlinks followed
+    except OSError as exc:
+        raise ShotLogError(f"cannot take the run lock for {db_path}: {exc.strerror or exc}") from None
+    folder = db_path.resolve().parent
+    if identity.st_ino:
+        key = f"{identity.st_dev:x}-{identity.st_ino:x}"
+    else:  # a file system without file ids (FAT on Windows): the path, in the OS's letter case
+        key = hashlib.sha256(os.path.normcase(str(db_path.resolve())).encode()).hexdigest()[:16]
+    # a hash of the name: a name an older spinrig allowed may hold what a file name cannot
+    name = hashlib.sha256(session_name.encode("utf-8", "surrogatepass")).hexdigest()[:16]
+    return folder / f".spinrig-{key}-{name}.run-lock"
+
+
 # Windows locks byte ranges and a locked range cannot be read: lock one byte past the pid text.
 _WINDOWS_LOCK_BYTE = 4096
 
 
 def _try_lock(handle) -> bool:
     """An exclusive, non-blocking lock: flock on POSIX, msvcrt.locking on Windows."""
-    if os.name == "nt":
+    if sys.platform == "win32":
         import msvcrt
 
         handle.seek(_WINDOWS_LOCK_BYTE)
@@ -144,7 +162,7 @@ def _try_lock(handle) -> bool:
 
 
 def _unlock(handle) -> None:
-    if os.name == "nt":
+    if sys.platform == "win32":
         import msvcrt
 
         handle.seek(_WINDOWS_LOCK_BYTE)

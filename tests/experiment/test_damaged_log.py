@@ -1,6 +1,7 @@
 """A damaged shot log, a read-only mount, a full disk, a second run through a symlink: one line each."""
 
 import hashlib
+import os
 import shutil
 import sqlite3
 import subprocess
@@ -143,6 +144,20 @@ def test_the_run_lock_holds_through_a_symlink_to_the_same_log(xdg, tmp_path):
                 pass
     with campaign.run_lock(tmp_path / "alias.sqlite3", "sweep"):  # released with its holder
         pass
+
+
+def test_the_run_lock_holds_through_a_hard_link_and_for_a_name_no_file_may_have(xdg, tmp_path):
+    path = _log_with_a_session(tmp_path / "log.sqlite3")
+    twin = tmp_path / "Log-Copy.sqlite3"
+    os.link(path, twin)  # another name of the same file, which no path resolution reveals
+    for name in ("sweep", "a/b c $(id)\n"):
+        with campaign.run_lock(path, name):
+            with pytest.raises(ShotLogError, match="being run by another process"):
+                with campaign.run_lock(twin, name):
+                    pass
+        with campaign.run_lock(twin, name):
+            pass
+    assert all(p.parent == tmp_path for p in tmp_path.glob(".spinrig-*.run-lock"))
 
 
 def test_readers_never_change_the_file(xdg, tmp_path):

@@ -1,7 +1,7 @@
 """The host on Windows and macOS: every module imports and the non-device commands run without
-fcntl, termios and tty (POSIX only) and, as on Windows, without the signals and os calls Windows
-lacks, with sys.platform as each OS reports it, and the shot log and profiles land in that OS's
-own folders (platformdirs)."""
+termios and tty, on Windows also without fcntl (POSIX only) and the signals and os calls Windows
+lacks, with sys.platform as each OS reports it; the run lock takes Windows' msvcrt.locking path
+there; and the shot log and profiles land in that OS's own folders (platformdirs)."""
 
 import json
 import os
@@ -19,19 +19,41 @@ import pytest
 # meets the missing modules and the other sys.platform (platformdirs reads it when spinrig
 # first imports it).
 PRELUDE = """
-import sys
+import os, sys
 import asyncio, click, numpy, scipy.optimize, sqlite3, matplotlib
 import serial, serial.tools.list_ports, serial.rs485
 
 matplotlib.use("Agg")
 import matplotlib.pyplot
-for name in ("fcntl", "termios", "tty"):
-    sys.modules[name] = None  # `import fcntl` now raises ImportError, as on Windows
+for name in ("termios", "tty") + (("fcntl",) if {platform!r} == "win32" else ()):
+    sys.modules[name] = None  # `import termios` now raises ImportError, as on Windows
 sys.platform = {platform!r}
 if sys.platform == "win32":
+    # Windows' msvcrt.locking: a byte range of a file, exclusive across its handles; here one
+    # process plays every holder, so a dict of the locked ranges is the kernel
+    import errno, types
+
+    held = {{}}
+
+    def locking(fd, mode, nbytes):
+        info = os.fstat(fd)
+        where = (info.st_dev, info.st_ino, os.lseek(fd, 0, os.SEEK_CUR), nbytes)
+        if mode == msvcrt.LK_UNLCK:
+            if held.pop(where, None) != fd:
+                raise PermissionError(errno.EACCES, "Permission denied")
+        elif where in held:
+            raise OSError(errno.EDEADLK, "Resource deadlock avoided")
+        else:
+            held[where] = fd
+
+    msvcrt = types.ModuleType("msvcrt")
+    msvcrt.LK_UNLCK, msvcrt.LK_LOCK, msvcrt.LK_NBLCK, msvcrt.LK_RLCK, msvcrt.LK_NBRLCK = range(5)
+    msvcrt.locking = locking
+    sys.modules["msvcrt"] = msvcrt
+
     # Windows' signal module knows only these signals, and none of the POSIX timers and masks;
     # its os has no fork, pty, process groups or user ids
-    import os, signal
+    import signal
 
     windows_signals = ("SIGABRT", "SIGFPE", "SIGILL", "SIGINT", "SIGSEGV", "SIGTERM", "SIGBREAK")
     signal.SIGBREAK = 21
@@ -74,8 +96,29 @@ commands = [
     ["table", "--measured", "--session", "essay"],
     ["aim", "330cm"],
     ["measure", "spin", "--frames", "24"],
+    ["session", "rename", "sweep", "sweep2", "--yes"],
+    ["session", "delete", "sweep2", "--yes"],
+    ["session", "delete", "essay", "--force", "--yes"],
+    ["session", "import", "--essay", "essay"],
+    ["report", "essay", "--bundle", "bundle", "--dpi", "50"],
 ]
 codes = {" ".join(args): main(args) for args in commands}
+
+# the run lock of `session run`, taken through a second name of the log (a hard link)
+from spinrig.host.base.errors import ShotLogError
+from spinrig.host.experiment.campaign import run_lock
+
+log = data_dir() / "shots.sqlite3"
+twin = log.with_name("twin.sqlite3")
+os.link(log, twin)
+with run_lock(log, "essay"):
+    try:
+        with run_lock(twin, "essay"):
+            lock = "not held"
+    except ShotLogError as exc:
+        lock = str(exc)
+with run_lock(twin, "essay"):  # released with its holder
+    pass
 
 imported = []  # after the commands: a submodule imported by name shadows sim's lazy function of that name
 for package in (spinrig.host, spinrig.sim, spinrig.protocol):
@@ -83,7 +126,7 @@ for package in (spinrig.host, spinrig.sim, spinrig.protocol):
         if not module.name.endswith("__main__"):
             importlib.import_module(module.name)
             imported.append(module.name)
-print(json.dumps({"imported": imported, "codes": codes, "data": str(data_dir()), "profiles": str(user_profile_dir())}))
+print(json.dumps({"imported": imported, "codes": codes, "lock": lock, "data": str(data_dir()), "profiles": str(user_profile_dir())}))
 """
 
 
@@ -96,6 +139,7 @@ def _run(platform, tmp_path):
         capture_output=True,
         text=True,
         env=env,
+        cwd=tmp_path,
         timeout=300,
     )
     assert proc.returncode == 0, proc.stderr[-3000:]
@@ -119,3 +163,6 @@ def test_every_module_imports_and_the_non_device_commands_run_without_posix_modu
     assert (home / data / "shots.sqlite3").is_file()
     assert Path(result["profiles"]) == home / profiles
     assert (home / profiles / "court.toml").is_file()
+    assert "is being run by another process" in result["lock"], result["lock"]
+    assert (tmp_path / "bundle" / "README.md").is_file() and (tmp_path / "bundle" / "graph4.png").is_file()
+    assert len(list((home / data / "deleted").glob("essay-*.json"))) == 1

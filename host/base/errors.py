@@ -28,6 +28,16 @@ class BadInput(RigError):
     """Bad input: an out-of-range value, a malformed option, no or several rigs found."""
 
 
+class SimulationRefused(BadInput):
+    """The simulation refused a request (a ball that never comes down, a spin that is no number),
+    raised where it happens and worded once, by the command line (`simulation: ...`). `where` is
+    the command, when the command line knows it."""
+
+    def __init__(self, reason, where: str = ""):
+        super().__init__(str(reason))
+        self.where = where
+
+
 class NotReadyInTime(RigError):
     """The rig did not reach READY in time."""
 

@@ -23,6 +23,7 @@ from spinrig.host.base.errors import (
     ProtocolMismatch,
     RigError,
     ShotLogError,
+    SimulationRefused,
     Terminated,
     Unreachable,
     UnsupportedRequest,
@@ -102,10 +103,18 @@ def simulation_errors():
     where = click.get_current_context().command_path
     try:
         yield
+    except SimulationRefused as exc:
+        exc.where = exc.where or where
+        raise
     except (FitError, ProfileError, PlottingUnavailable) as exc:
         raise BadInput(f"{where}: {exc}") from None
     except ValueError as exc:
-        raise BadInput(f"{where}: simulation: {exc}") from None
+        raise SimulationRefused(exc, where) from None
+
+
+def simulation_line(exc):
+    """The one wording of a simulation's refusal: `rig predict: simulation: ...`."""
+    return f"{exc.where or 'rig'}: simulation: {exc}"
 
 
 def _interrupted(head, exc):
@@ -137,6 +146,8 @@ def _rig_error_line(exc):
 
 def describe(exc):
     """(one-line message, exit code) for any exception that reaches the command line."""
+    if isinstance(exc, SimulationRefused):
+        return simulation_line(exc), exit_code(exc)
     if isinstance(exc, RigError):
         return _rig_error_line(exc), exit_code(exc)
     if isinstance(exc, click.exceptions.UsageError):

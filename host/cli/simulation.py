@@ -4,6 +4,7 @@ import csv
 import io
 import json
 import textwrap
+from dataclasses import replace
 
 import click
 
@@ -303,9 +304,10 @@ def _measured_rows(sim_options, table4, whose):
 
     def text():
         width = 16
+        # every model with the same aero, profile and --set: the heading's all but its model
+        shared = replace(sim_options, model="slide").heading().removeprefix("model slide · ")
         lines = [
-            f"{whose} (measured) beside every model · aero {sim_options.aero} · profile "
-            f"{sim_options.profile}; residual = measured − model",
+            f"{whose} (measured) beside every model · {shared}; residual = measured − model",
             f"{'spin (Hz)':>13} {'measured (m)':>14} " + "".join(f"{name:>{width}}" for name in MODELS),
             f"{'':>13} {'':>14} " + "".join(f"{'model  resid':>{width}}" for _ in MODELS),
         ]

@@ -2,7 +2,7 @@
 
 from dataclasses import dataclass
 
-from spinrig.host.base.errors import BadInput
+from spinrig.host.base.errors import SimulationRefused
 
 
 @dataclass(frozen=True)
@@ -28,15 +28,15 @@ class Forecast:
 
 
 def forecast(spin_hz, sim_options):
-    """Predict at `spin_hz` with the user's --model/--aero/--profile/--set (BadInput if the model refuses)."""
+    """Predict at `spin_hz` with the user's --model/--aero/--profile/--set (SimulationRefused if the model refuses)."""
     from spinrig import sim
 
     options = sim_options.kwargs()
     try:
         result = sim.predict(spin_hz, trajectory=True, **options)
         spread = sim.uncertainty(spin_hz, method="minmax", **options)
-    except ValueError as exc:
-        raise BadInput(f"prediction at {spin_hz:+g} Hz: {exc}") from exc
+    except ValueError as exc:  # the sim's refusals are ValueErrors: the command line words them
+        raise SimulationRefused(exc) from exc
     return Forecast(
         float(spin_hz),
         float(result.distance_m),

@@ -248,6 +248,36 @@ def test_table_measured_takes_a_session(firsts):
     assert "--session goes with --measured" in line
 
 
+@pytest.mark.parametrize("session", [(), ("--session", "firsts")], ids=["essay", "session"])
+def test_table_measured_names_what_every_model_was_computed_with(firsts, session):
+    out = rig("table", "--measured", *session, "--profile", "physics", "--set", "mu=0.4", "--set", "e_y=0.7")
+    assert out.exit_code == 0, out.stderr
+    head = out.stdout.splitlines()[0]
+    assert "beside every model · aero stepanek · profile physics · mu=0.4 · e_y=0.7; residual" in head, head
+
+
+def test_a_refused_prediction_is_worded_once_by_the_command_line(xdg):
+    import click
+
+    from spinrig.host.base.errors import SimulationRefused
+    from spinrig.host.cli.exitcodes import describe, simulation_errors
+    from spinrig.host.experiment.forecast import forecast
+    from spinrig.sim.options import SimOptions
+
+    with pytest.raises(SimulationRefused) as refused:
+        forecast(float("nan"), SimOptions())
+    assert describe(refused.value) == ("rig: simulation: spin must be a finite number of Hz, got nan", 2)
+    with click.Context(click.Command("predict"), info_name="rig predict"):
+        with pytest.raises(SimulationRefused) as named:
+            with simulation_errors():
+                forecast(float("nan"), SimOptions())
+        assert describe(named.value)[0] == "rig predict: simulation: spin must be a finite number of Hz, got nan"
+        with pytest.raises(SimulationRefused) as direct:
+            with simulation_errors():
+                raise ValueError("at 99 Hz with these parameters the ball does not come down to the ground")
+        assert describe(direct.value)[0].startswith("rig predict: simulation: at 99 Hz")
+
+
 # ---------------------------------------------------------------------------------- 9
 
 

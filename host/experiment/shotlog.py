@@ -49,6 +49,10 @@ class NoShotLog(ShotLogError):
         )
 
 
+class LogNotWritable(ShotLogError):
+    """A write the file, its folder or its disk refuses (read-only, full, locked by another process)."""
+
+
 class SessionExists(ShotLogError):
     """A new session would take the name of one in the log."""
 
@@ -311,7 +315,7 @@ class ShotLog:
         """A writer needs the file and its folder (SQLite keeps its journal beside the log)."""
         for place in (self.path, self.path.parent):
             if place.exists() and not os.access(place, os.W_OK):
-                raise ShotLogError(
+                raise LogNotWritable(
                     f"cannot write to the shot log {self.path}: {place} is read-only (a read-only mount or "
                     "file); reading commands still work, or choose a writable log with --db"
                 )
@@ -372,30 +376,59 @@ class ShotLog:
         if version == SCHEMA_VERSION:
             self._check_schema()
         elif self.readonly:
-            raise ShotLogError(
-                f"{self.path} uses shot-log schema v{version} and this spinrig reads v{SCHEMA_VERSION}: "
-                f"any command that writes (e.g. `rig session new`) upgrades it, where the file is writable"
-            )
+            self._upgrade_for_reading()
+            return
         if self.readonly:
             return
         db.execute("PRAGMA foreign_keys=ON")
         if version < SCHEMA_VERSION:
-            try:
-                with self.transaction():  # every step and the final check, or nothing
-                    for step in range(version, SCHEMA_VERSION):
-                        MIGRATIONS[step](db)
-                        db.execute(f"PRAGMA user_version = {step + 1}")
-                    db.execute(f"PRAGMA application_id = {APPLICATION_ID}")
-                    self._check_schema()
-            except sqlite3.DatabaseError as exc:
-                if _write_refused(exc):
-                    raise self._write_error(exc) from None
-                raise self._damaged(f"schema v{version} does not upgrade: {exc}") from None
+            self._migrate(version)
         try:
             db.execute("PRAGMA journal_mode=WAL")
             db.execute("PRAGMA synchronous=FULL")
         except sqlite3.DatabaseError as exc:
             raise self._write_error(exc) from None
+
+    def _migrate(self, version: int) -> None:
+        """Every migration from `version` on and the final check, in one transaction, or nothing."""
+        db = self.db
+        try:
+            with self.transaction():
+                for step in range(version, SCHEMA_VERSION):
+                    MIGRATIONS[step](db)
+                    db.execute(f"PRAGMA user_version = {step + 1}")
+                db.execute(f"PRAGMA application_id = {APPLICATION_ID}")
+                self._check_schema()
+        except sqlite3.DatabaseError as exc:
+            if _write_refused(exc):
+                raise self._write_error(exc) from None
+            raise self._damaged(f"schema v{version} does not upgrade: {exc}") from None
+
+    def _upgrade_for_reading(self) -> None:
+        """A reader meeting an older schema: the file upgraded in place as a writer would (in the
+        writer's transaction) where it may be written, else an upgraded copy in memory, so a
+        read-only or full log stays readable and unchanged."""
+        may_write = all(os.access(place, os.W_OK) for place in (self.path, self.path.parent))
+        if may_write:
+            try:
+                ShotLog(self.path, create=False).close()
+            except LogNotWritable:
+                pass  # read-only after all, full, or busy: read a copy
+            else:
+                self.db.close()
+                self.db = self._connect(readonly=True)
+                self._check_and_migrate()
+                return
+        copy = sqlite3.connect(":memory:", isolation_level=None)
+        try:
+            self.db.backup(copy)
+        except sqlite3.DatabaseError as exc:
+            copy.close()
+            raise self._damaged(str(exc)) from None
+        self.db.close()
+        self.db = copy
+        version = copy.execute("PRAGMA user_version").fetchone()[0]
+        self._migrate(version)
 
     def _check_schema(self) -> None:
         """Every table and column this spinrig uses is there (a hand-edited or half-copied log is not)."""
@@ -414,15 +447,15 @@ class ShotLog:
         """Why a write to the log failed, in words the user can act on."""
         text = str(exc).lower()
         if "full" in text:
-            return ShotLogError(f"cannot write to the shot log {self.path}: the disk is full; free space and retry")
+            return LogNotWritable(f"cannot write to the shot log {self.path}: the disk is full; free space and retry")
         if "readonly" in text or "read-only" in text:
-            return ShotLogError(
+            return LogNotWritable(
                 f"cannot write to the shot log {self.path}: it is read-only (a read-only mount or file); "
                 "choose a writable one with --db"
             )
         if "locked" in text or "busy" in text:
-            return ShotLogError(f"the shot log {self.path} is locked by another process: retry when it is done")
-        return ShotLogError(f"cannot write to the shot log {self.path}: {_reason(exc)}")
+            return LogNotWritable(f"the shot log {self.path} is locked by another process: retry when it is done")
+        return LogNotWritable(f"cannot write to the shot log {self.path}: {_reason(exc)}")
 
     def transaction(self):
         return _Transaction(self)
@@ -520,9 +553,8 @@ class ShotLog:
     def session(self, name: str) -> Session:
         row = self._session_row(name)
         if row is None:
-            known = self.session_names()
-            hint = f"known: {', '.join(known)}" if known else "there are none yet: `rig session new`"
-            raise ShotLogError(f"no session named {name!r} ({hint})")
+            shown = repr(name) if len(name) <= 80 else repr(name[:77] + "...")
+            raise ShotLogError(f"no session named {shown} ({self._unknown_hint(name[:200])})")
         *head, spins_json = row
         try:
             spins = json.loads(spins_json)
@@ -531,6 +563,17 @@ class ShotLog:
         except (TypeError, ValueError, RecursionError) as exc:
             raise self._damaged(f"session {name!r} has unreadable spins ({exc})") from None
         return Session(*head, spins=tuple(spins))
+
+    def _unknown_hint(self, name: str) -> str:
+        """The names close to a mistyped one, and where to see them all."""
+        import difflib
+
+        known = self.session_names()
+        if not known:
+            return "there are none yet: `rig session new`"
+        close = difflib.get_close_matches(name, known, n=3, cutoff=0.6)
+        listed = f"did you mean {' or '.join(repr(c) for c in close)}? " if close else ""
+        return f"{listed}`rig session list` shows them all"
 
     def session_names(self) -> list[str]:
         return [r[0] for r in self.db.execute("SELECT name FROM sessions ORDER BY created_at, id")]
@@ -559,6 +602,10 @@ class ShotLog:
         """The one line of a refused write (full, read-only, locked) and what it means for the shot."""
         reason = exc if isinstance(exc, ShotLogError) else self._write_error(exc)
         return ShotLogError(f"{reason}: {consequence}")
+
+    def _check(self, shot_id: int, **values) -> None:
+        """The import's checks on what a measurement stores: ShotLogError (one line), nothing stored."""
+        limits.check_values(values, f"shot {shot_id}", statuses=SHOT_STATUSES, spin_sources=SPIN_SOURCES)
 
     def _insert_shot(self, session: Session, slot: Slot, **values) -> int:
         values.setdefault("recorded_at", iso_utc())
@@ -667,6 +714,16 @@ class ShotLog:
     ) -> None:
         if spin_source not in SPIN_SOURCES:
             raise ValueError(f"spin_source must be one of {SPIN_SOURCES}")
+        self._check(
+            shot_id,
+            distance_m=distance_m,
+            spin_hz=spin_hz,
+            first_bounce_m=first_bounce_m,
+            entry=entry,
+            note=note,
+            video_path=video_path,
+            video_json=video_json,
+        )
         with self.transaction():
             changed = self.db.execute(
                 "UPDATE shots SET status = 'ok', distance_m = ?, spin_hz = ?, spin_source = ?, first_bounce_m = ?,"
@@ -691,6 +748,9 @@ class ShotLog:
     def attach_video(self, shot_id: int, video_path: str, video_json: str, measured: dict | None = None) -> None:
         """Store a measured shot's video and its analysis; `measured` (distance_m, first_bounce_m,
         spin_hz) also replaces the shot's numbers with the video's, spin_source becoming 'video'."""
+        self._check(shot_id, video_path=video_path, video_json=video_json)
+        if measured:
+            self._check(shot_id, **{k: measured.get(k) for k in ("distance_m", "first_bounce_m", "spin_hz")})
         with self.transaction():
             self.db.execute(
                 "UPDATE shots SET video_path = ?, video_json = ? WHERE id = ? AND status = 'ok'",

@@ -2,6 +2,8 @@
 Markdown/LaTeX tables, the hand-in bundle, a session's own Table 4 beside the models, deleting and
 renaming sessions, one distance notation, and the shot log from Python."""
 
+import csv
+import io
 import json
 import re
 import subprocess
@@ -80,6 +82,17 @@ def test_report_as_markdown_has_units_and_n_in_its_headings(firsts):
     assert body and body[0].split("|")[10].strip() == "1"
 
 
+def test_the_first_bounce_count_is_in_every_format_and_the_bundle(firsts, tmp_path):
+    by_setting = {r["setting_hz"]: r for r in rig_json("report", "firsts", "--json")}
+    assert (by_setting[4.0]["first_bounce_m"], by_setting[4.0]["first_bounce_n"]) == (2.1, 1)
+    assert (by_setting[-4.0]["first_bounce_m"], by_setting[-4.0]["first_bounce_n"]) == (None, 0)
+    rows = list(csv.DictReader(io.StringIO(rig("report", "firsts", "--format", "csv").stdout)))
+    assert [(r["setting_hz"], r["first_bounce_n"]) for r in rows] == [("-4.0", "0"), ("4.0", "1")]
+    assert rig("report", "firsts", "--bundle", tmp_path / "b", "--dpi", "50").exit_code == 0
+    table = list(csv.DictReader((tmp_path / "b" / "table.csv").open()))
+    assert [r["first_bounce_n"] for r in table] == ["0", "1"]
+
+
 def test_report_as_latex_is_a_table_with_units(essay):
     out = rig("report", "essay", "--format", "latex")
     assert out.exit_code == 0, out.stderr
@@ -121,6 +134,52 @@ def test_the_bundle_holds_what_a_student_hands_in(essay, tmp_path):
     assert (folder / "graph4.pdf").read_bytes()[:5] == b"%PDF-"
     again = rig("session", "import", folder / "session.json", "--name", "restored")
     assert again.exit_code == 0 and "27 measured shots" in again.stdout
+
+
+def test_the_bundle_folder_is_checked_before_the_fit_and_a_users_folder_is_not_overwritten(essay, tmp_path):
+    mine = tmp_path / "notes"
+    mine.mkdir()
+    (mine / "README.md").write_text("my own notes\n")
+    line = one_line_error(rig("report", "essay", "--bundle", mine), 2)
+    assert "holds other files" in line and "--force" in line
+    assert [p.name for p in mine.iterdir()] == ["README.md"] and (mine / "README.md").read_text() == "my own notes\n"
+    assert "empty folder name" in one_line_error(rig("report", "essay", "--bundle", ""), 2)
+    missing = tmp_path / "no" / "such"
+    line = one_line_error(rig("report", "essay", "--bundle", missing), 2)
+    assert f"folder {tmp_path / 'no'} does not exist" in line and not (tmp_path / "no").exists()
+    (tmp_path / "file").write_text("x")
+    assert "is a file" in one_line_error(rig("report", "essay", "--bundle", tmp_path / "file"), 2)
+    # refused before the log is read: a missing log is not even opened
+    before_log = one_line_error(rig("report", "nosuch", "--bundle", mine, "--db", tmp_path / "none.sqlite3"), 2)
+    assert "holds other files" in before_log
+    assert "--force goes with --bundle" in one_line_error(rig("report", "essay", "--force"), 2)
+
+
+def test_an_earlier_bundle_is_rewritten_and_force_writes_into_another_folder(essay, tmp_path):
+    folder = tmp_path / "hand-in"
+    assert rig("report", "essay", "--bundle", folder, "--dpi", "50").exit_code == 0
+    (folder / "extra.txt").write_text("kept")
+    again = rig("report", "essay", "--bundle", folder, "--dpi", "50")
+    assert again.exit_code == 0, again.stderr
+    assert (folder / "extra.txt").read_text() == "kept"
+    mine = tmp_path / "notes"
+    mine.mkdir()
+    (mine / "todo.txt").write_text("mine")
+    forced = rig("report", "essay", "--bundle", mine, "--force", "--dpi", "50")
+    assert forced.exit_code == 0, forced.stderr
+    assert (mine / "todo.txt").read_text() == "mine" and (mine / "table.csv").is_file()
+
+
+@pytest.mark.parametrize(
+    "args",
+    [("--size", "50x50", "--dpi", "600"), ("--size", "50x50"), ("--size", "20x20", "--dpi", "400")],
+)
+def test_graph4_png_is_capped_in_pixels(essay, tmp_path, args):
+    for target in (("--plot", tmp_path / "g.png"), ("--bundle", tmp_path / "b")):
+        line = one_line_error(rig("report", "essay", *target, *args), 2)
+        assert "at most 40 Mpx" in line, line
+    assert not (tmp_path / "g.png").exists() and not (tmp_path / "b").exists()
+    assert rig("report", "essay", "--plot", tmp_path / "g.pdf", *args).exit_code == 0  # a PDF is drawn as vectors
 
 
 def test_graph4_pdf_first_page_renders(essay, tmp_path):
@@ -187,6 +246,36 @@ def test_table_measured_takes_a_session(firsts):
     assert text.exit_code == 0 and text.stdout.startswith("Session firsts (measured) beside every model")
     line = one_line_error(rig("table", "--session", "firsts"), 2)
     assert "--session goes with --measured" in line
+
+
+@pytest.mark.parametrize("session", [(), ("--session", "firsts")], ids=["essay", "session"])
+def test_table_measured_names_what_every_model_was_computed_with(firsts, session):
+    out = rig("table", "--measured", *session, "--profile", "physics", "--set", "mu=0.4", "--set", "e_y=0.7")
+    assert out.exit_code == 0, out.stderr
+    head = out.stdout.splitlines()[0]
+    assert "beside every model · aero stepanek · profile physics · mu=0.4 · e_y=0.7; residual" in head, head
+
+
+def test_a_refused_prediction_is_worded_once_by_the_command_line(xdg):
+    import click
+
+    from spinrig.host.base.errors import SimulationRefused
+    from spinrig.host.cli.exitcodes import describe, simulation_errors
+    from spinrig.host.experiment.forecast import forecast
+    from spinrig.sim.options import SimOptions
+
+    with pytest.raises(SimulationRefused) as refused:
+        forecast(float("nan"), SimOptions())
+    assert describe(refused.value) == ("rig: simulation: spin must be a finite number of Hz, got nan", 2)
+    with click.Context(click.Command("predict"), info_name="rig predict"):
+        with pytest.raises(SimulationRefused) as named:
+            with simulation_errors():
+                forecast(float("nan"), SimOptions())
+        assert describe(named.value)[0] == "rig predict: simulation: spin must be a finite number of Hz, got nan"
+        with pytest.raises(SimulationRefused) as direct:
+            with simulation_errors():
+                raise ValueError("at 99 Hz with these parameters the ball does not come down to the ground")
+        assert describe(direct.value)[0].startswith("rig predict: simulation: at 99 Hz")
 
 
 # ---------------------------------------------------------------------------------- 9

@@ -808,7 +808,7 @@ def _bundle(folder, s, rows, sim_options, draw, export, db):
 @click.option(
     "--video-bounce",
     is_flag=True,
-    help="Hold e_y and mu at the values the session's videos measured (rig session measure).",
+    help="Hold e_y and mu at the values the session's videos measured (mu: bounces that slid throughout).",
 )
 @click.option(
     "--save-profile",
@@ -850,8 +850,9 @@ def calibrate(
     replacing = save_profile is not None and (user_profile_dir() / f"{save_profile}.toml").exists()
     with ShotLog(db, readonly=True) as log:
         s = log.session(name)
+        held_note = None
         if video_bounce:
-            measured = cal.video_constants(log, s)
+            measured, held_note = cal.video_constants(log, s)
             fit_names = tuple(n for n in fit_names if n not in measured)
             if not fit_names:
                 raise click.BadParameter("nothing left to fit once e_y and mu are the videos'", param_hint="'--fit'")
@@ -865,8 +866,11 @@ def calibrate(
         with simulation_errors():
             saved = cal.save_profile(save_profile, s, result, description)
     if options.json:
-        emit_json({**cal.as_record(s, result), "saved_profile": str(saved) if saved else None})
+        video = {"video_bounce": held_note} if held_note else {}
+        emit_json({**cal.as_record(s, result), "saved_profile": str(saved) if saved else None, **video})
         return
+    if held_note:
+        click.echo(wrap(held_note))
     click.echo(wrap(cal.as_text(s, result)))
     if saved:
         hint = "" if aero == DEFAULT_AERO else f" --aero {aero}"

@@ -182,6 +182,7 @@ def session_measure(options, name, folder, video_ruler, video_ruler_m, video_sca
     from spinrig.host.base.errors import BadInput, RigError
     from spinrig.host.cli.output import table
     from spinrig.host.experiment.shotlog import ShotLog
+    from spinrig.host.experiment.video.export import mu_text
     from spinrig.host.experiment.video.shots import analyse_shot, match, videos_in
 
     kwargs = analysis_options(video_ruler, video_ruler_m, video_scale, video_fps)
@@ -220,6 +221,7 @@ def session_measure(options, name, folder, video_ruler, video_ruler_m, video_sca
                     "spin_hz": r.spin_hz if r else None,
                     "e_y": r.bounces[0]["e_y"] if r and r.bounces else None,
                     "mu": r.bounces[0]["mu"] if r and r.bounces else None,
+                    "mu_kind": r.bounces[0]["mu_kind"] if r and r.bounces else None,
                     "problem": problem,
                 }
             )
@@ -242,7 +244,7 @@ def session_measure(options, name, folder, video_ruler, video_ruler_m, video_sca
                             fmt(r["second_bounce_m"], ".4f"),
                             fmt(r["spin_hz"], "+.2f"),
                             fmt(r["e_y"], ".3f"),
-                            fmt(r["mu"], ".3f"),
+                            mu_text(r) if r["mu"] is not None else "-",
                             r["problem"] or "",
                         ]
                         for r in rows

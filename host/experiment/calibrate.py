@@ -14,17 +14,29 @@ from spinrig.host.experiment.report import fixed, measured_shots
 from spinrig.host.experiment.shotlog import Session, ShotLog
 
 
-def video_constants(log: ShotLog, session: Session) -> dict:
-    """e_y and mu as the session's videos measured them at the 1st bounce (means over its shots)."""
+def video_constants(log: ShotLog, session: Session) -> tuple[dict, str]:
+    """e_y and mu as the session's videos measured them at the 1st bounce (means over its shots),
+    mu only from the bounces the ball slid through; and a line saying what was held and left out."""
     from spinrig.host.base.errors import BadInput
+    from spinrig.host.base.text import plural
     from spinrig.host.experiment.report import video_bounce
 
-    e_y, mu, n = video_bounce(measured_shots(log, session))
-    if not n:
+    b = video_bounce(measured_shots(log, session))
+    if not b.n:
         raise BadInput(
             f"session {session.name!r} has no shot measured from video: `rig session measure {session.name} DIR` adds them"
         )
-    return {k: v for k, v in (("e_y", e_y), ("mu", mu)) if v is not None}
+    held = {k: v for k, v in (("e_y", b.e_y), ("mu", b.mu)) if v is not None}
+    parts = [f"e_y {fixed(b.e_y, 3)}"] if b.e_y is not None else []
+    if b.mu is not None:
+        parts.append(f"mu {fixed(b.mu, 3)} from the {b.mu_n} whose ball slid throughout the 1st bounce")
+    else:
+        parts.append("mu not held: in none did the ball slide throughout the 1st bounce")
+    if b.mu_left_out:
+        parts.append(
+            f"{b.mu_left_out} left out of mu (the ball stopped sliding or its spin was not measured: a lower bound)"
+        )
+    return held, f"held at the values of {plural(b.n, 'video')}: " + "; ".join(parts)
 
 
 def fit_session(log: ShotLog, session: Session, fit, *, model, aero, base_profile, overrides):

@@ -10,7 +10,9 @@ averaged point against the model curve; residual = measured mean - prediction. T
 RMS is over the settings' residuals; the per-shot RMS (each shot against the model at its own
 measured spin, the quantity `rig calibrate` minimises) is reported beside it. Where shots were
 measured from video (`rig measure video`), the 1st bounce's e_y and friction mu are averaged
-per setting too (columns e_y, mu, videos; absent when no video measured them).
+per setting too (columns e_y, mu, videos; absent when no video measured them). mu averages only
+the bounces the ball slid through (`mu_kind` "sliding"): where it stopped sliding, or its spin was
+not measured, mu is only a lower bound and is left out (mu_n counts the ones kept).
 """
 
 from __future__ import annotations
@@ -41,8 +43,9 @@ class SettingSummary:
     predicted_m: float | None = None
     residual_m: float | None = None
     e_y: float | None = None  # mean over the shots whose video measured the 1st bounce
-    mu: float | None = None
+    mu: float | None = None  # mean over those whose 1st bounce slid throughout (mu_kind "sliding")
     video_n: int = 0
+    mu_n: int = 0
 
 
 def fixed(value: float | None, places: int, sign: bool = False) -> str:
@@ -86,7 +89,7 @@ def summarise(shots: list[ShotRecord]) -> list[SettingSummary]:
         spin = _spread([s.spin_hz for s in group])
         distance = _spread([s.distance_m for s in group])
         firsts = [s.first_bounce_m for s in group if s.first_bounce_m is not None]
-        e_y, mu, video_n = video_bounce(group)
+        bounce = video_bounce(group)
         rows.append(
             SettingSummary(
                 setting,
@@ -95,26 +98,43 @@ def summarise(shots: list[ShotRecord]) -> list[SettingSummary]:
                 *distance,
                 math.fsum(firsts) / len(firsts) if firsts else None,
                 len(firsts),
-                e_y=e_y,
-                mu=mu,
-                video_n=video_n,
+                e_y=bounce.e_y,
+                mu=bounce.mu,
+                video_n=bounce.n,
+                mu_n=bounce.mu_n,
             )
         )
     return rows
 
 
-def video_bounce(shots: list[ShotRecord]) -> tuple[float | None, float | None, int]:
-    """(mean e_y, mean friction, shots) at the 1st bounce over the shots measured from video."""
-    e_ys, mus = [], []
+@dataclass(frozen=True)
+class VideoBounce:
+    """The 1st bounce as a group of shots' videos measured it."""
+
+    e_y: float | None  # mean e_y
+    mu: float | None  # mean friction coefficient over the bounces the ball slid through
+    n: int  # shots whose video measured the bounce
+    mu_n: int  # of them, the ones whose mu is the friction coefficient (mu_kind "sliding")
+    mu_left_out: int  # the others with a mu: only a lower bound (stopped sliding, or spin not measured)
+
+
+def video_bounce(shots: list[ShotRecord]) -> VideoBounce:
+    """The 1st bounce over the shots measured from video; mu only where the ball slid throughout."""
+    e_ys, mus, left_out, n = [], [], 0, 0
     for shot in shots:
         bounce = ((shot.video() or {}).get("bounces") or [None])[0]
-        if bounce:
-            if bounce.get("e_y") is not None:
-                e_ys.append(bounce["e_y"])
-            if bounce.get("mu") is not None:
+        if not bounce:
+            continue
+        n += 1
+        if bounce.get("e_y") is not None:
+            e_ys.append(bounce["e_y"])
+        if bounce.get("mu") is not None:
+            if bounce.get("mu_kind") == "sliding":
                 mus.append(bounce["mu"])
+            else:
+                left_out += 1
     mean = lambda v: math.fsum(v) / len(v) if v else None  # noqa: E731
-    return mean(e_ys), mean(mus), max(len(e_ys), len(mus))
+    return VideoBounce(mean(e_ys), mean(mus), n, len(mus), left_out)
 
 
 def model_label(sim_options) -> str:
@@ -170,7 +190,7 @@ JSON_FIELDS = (
 )
 
 
-VIDEO_FIELDS = ("e_y", "mu", "video_n")  # only when some shot's video measured them
+VIDEO_FIELDS = ("e_y", "mu", "video_n", "mu_n")  # only when some shot's video measured them
 
 
 def _fields(rows: list[SettingSummary]) -> tuple:
@@ -199,16 +219,25 @@ def as_text(session: Session, rows: list[SettingSummary], sim_options, n_shots: 
         ]
         + ([fixed(r.first_bounce_m, 3), r.first_bounce_n] if first else [])
         + [fixed(r.predicted_m, 3), fixed(r.residual_m, 3, sign=True)]
-        + ([fixed(r.e_y, 3), fixed(r.mu, 3), r.video_n or ""] if video else [])
+        + ([fixed(r.e_y, 3), fixed(r.mu, 3), r.mu_n if r.video_n else "", r.video_n or ""] if video else [])
         for r in rows
     ]
     headers = (
         ["set Hz", "n", "spin Hz", "± Hz", "std Hz", "dist m", "± m", "std m"]
         + (["1st m", "1st n"] if first else [])
         + ["model m", "resid m"]
-        + (["e_y", "mu", "videos"] if video else [])
+        + (["e_y", "mu", "mu n", "videos"] if video else [])
     )
     setting_rms = rms(r.residual_m for r in rows)
+    videos, sliding = sum(r.video_n for r in rows), sum(r.mu_n for r in rows)
+    friction = [
+        "",
+        wrap(
+            f"e_y and mu at the 1st bounce from {plural(videos, 'video')}; mu only from the {sliding} whose ball slid "
+            f"throughout the bounce (mu n): {videos - sliding} left out, where the ball stopped sliding (rolled or "
+            "gripped) or its spin was not measured, since their mu is only a lower bound"
+        ),
+    ]
     return "\n".join(
         [
             wrap(
@@ -225,6 +254,7 @@ def as_text(session: Session, rows: list[SettingSummary], sim_options, n_shots: 
                 f"({fixed(per_shot_rms, 3)} m over {plural(n_shots, 'shot')} at their own measured spin)"
             ),
         ]
+        + (friction if video else [])
     )
 
 

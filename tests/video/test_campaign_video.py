@@ -135,15 +135,29 @@ def test_session_measure_refuses_an_empty_folder_and_writes_nothing(xdg, tmp_pat
     assert all(s.video_path is None for s in logged_shots("empty"))
 
 
-@pytest.fixture
-def essay_with_videos(xdg, clip):
-    """The essay's measured shots, each given the analysis of one rendered video (as session measure stores)."""
-    truth = clip("backspin", spin_hz=-9.0, fit_until_m=3.7)
-    analysed = json.loads(rig("measure", "video", truth["file"], *ruler_args(truth), "--json").stdout)
+SLIDES = dict(spin_hz=-9.0, mu=0.25, seed=8)  # the 1st bounce slides throughout: mu is the friction
+ROLLS = dict(spin_hz=0.0, model="roll", seed=9)  # the ball rolls out of the 1st bounce: mu a lower bound
+
+
+def _attach(clip, recipes):
+    """The essay's measured shots, each given the analysis of a rendered video (as session measure
+    stores), the recipes taken in turn; the analyses."""
+    analysed = []
+    for name, recipe in recipes:
+        truth = clip(name, **recipe)
+        analysed.append(json.loads(rig("measure", "video", truth["file"], *ruler_args(truth), "--json").stdout))
     rig_json("--json", "session", "import", "--essay", "essay")
     with ShotLog() as log:
-        for shot in log.shots(log.session("essay"), statuses=("ok",)):
-            log.attach_video(shot.id, truth["file"], json.dumps(analysed))
+        for n, shot in enumerate(log.shots(log.session("essay"), statuses=("ok",))):
+            log.attach_video(shot.id, f"shot{n}.mp4", json.dumps(analysed[n % len(analysed)]))
+    return analysed
+
+
+@pytest.fixture
+def essay_with_videos(xdg, clip):
+    """The essay's measured shots, each with the analysis of one video whose 1st bounce slid throughout."""
+    (analysed,) = _attach(clip, [("slides", SLIDES)])
+    assert analysed["bounces"][0]["mu_kind"] == "sliding"
     return analysed
 
 
@@ -152,9 +166,37 @@ def test_report_shows_measured_e_y_and_friction_per_setting(essay_with_videos):
     rows = rig_json("report", "essay", "--json")
     bounce = essay_with_videos["bounces"][0]
     assert all(r["e_y"] == pytest.approx(bounce["e_y"]) and r["mu"] == pytest.approx(bounce["mu"]) for r in rows)
-    assert all(r["video_n"] == r["n"] for r in rows)
+    assert all(r["video_n"] == r["n"] == r["mu_n"] for r in rows)
     text = rig("report", "essay").stdout
     assert "e_y" in text and "mu" in text and f"{bounce['e_y']:.3f}" in text
+    assert "0 left out" in text
+
+
+@pytest.mark.slow
+def test_report_and_calibrate_leave_out_mu_where_the_ball_stopped_sliding(xdg, clip):
+    slid, rolled = _attach(clip, [("slides", SLIDES), ("rolls", ROLLS)])
+    assert rolled["bounces"][0]["mu_kind"] == "lower_bound"
+    rows = rig_json("report", "essay", "--json")
+    assert all(r["mu"] == pytest.approx(slid["bounces"][0]["mu"]) for r in rows if r["mu_n"])
+    videos, kept = sum(r["video_n"] for r in rows), sum(r["mu_n"] for r in rows)
+    assert 0 < kept < videos
+    text = rig("report", "essay").stdout
+    assert f"{videos - kept} left out" in " ".join(text.split())
+    held = rig_json("calibrate", "essay", "--video-bounce", "--json")
+    assert held["fit"] == ["launch_vy_per_hz2"]
+    assert (
+        f"from the {kept} whose ball slid" in held["video_bounce"]
+        and f"{videos - kept} left out" in held["video_bounce"]
+    )
+
+
+@pytest.mark.slow
+def test_calibrate_fits_mu_when_no_video_shows_a_sliding_bounce(xdg, clip):
+    _attach(clip, [("rolls", ROLLS)])
+    assert all(r["mu"] is None and r["mu_n"] == 0 for r in rig_json("report", "essay", "--json"))
+    result = rig("calibrate", "essay", "--video-bounce")
+    assert result.exit_code == 0, result.stderr
+    assert "mu not held" in result.stdout and "mu" in rig_json("calibrate", "essay", "--video-bounce", "--json")["fit"]
 
 
 def test_report_without_videos_keeps_its_columns(xdg):

@@ -2,6 +2,7 @@
 
 import csv
 import json
+import math
 import os
 import subprocess
 import sys
@@ -190,3 +191,62 @@ def test_without_opencv_it_says_how_to_install_it(tmp_path):
     assert done.returncode == 2, done.stderr
     assert len(done.stderr.strip().splitlines()) == 1
     assert "spinrig[video]" in done.stderr
+
+
+def _true_kinds(truth):
+    """Per bounce, what the sim's law did: "sliding" if the slip kept its sign and stayed clear of zero."""
+    from render import RADIUS
+
+    kinds, spin_in = [], truth["spin_hz"]
+    for b in truth["bounces"]:
+        slip_in = b["vx_in"] - 2 * math.pi * RADIUS * spin_in
+        slip_out = b["vx_out"] - 2 * math.pi * RADIUS * b["spin_out_hz"]
+        slid = (slip_in > 0) == (slip_out > 0) and abs(slip_out) > 0.3
+        kinds.append("sliding" if slid else "lower_bound")
+        spin_in = b["spin_out_hz"]
+    return kinds
+
+
+def test_mu_is_the_friction_coefficient_only_where_the_ball_slid_throughout(clip):
+    # slide law, mu 0.25: the 1st bounce slides throughout, in the 2nd the slip reverses
+    truth = clip("slides", spin_hz=-9.0, mu=0.25, seed=8)
+    doc = measured(truth)
+    assert _true_kinds(truth) == ["sliding", "lower_bound"]
+    first, second = doc["bounces"]
+    assert first["mu_kind"] == "sliding" and abs(first["mu"] - truth["mu"]) < 0.03
+    assert second["mu_kind"] == "lower_bound"  # decided from the spin measured after the 2nd bounce
+    assert abs(second["spin_out_hz"] - truth["bounces"][1]["spin_out_hz"]) < 0.03 * abs(
+        truth["bounces"][1]["spin_out_hz"]
+    )
+    assert second["slip_in_mps"] > 0 > second["slip_out_mps"]
+    assert any("bounce 2: the ball stopped sliding" in w and "lower bound" in w for w in doc["warnings"])
+    assert not any("bounce 1: the ball stopped" in w for w in doc["warnings"])
+
+
+def test_topspin_slides_through_the_second_bounce_only(clip):
+    truth = clip("topspin", spin_hz=12.0, seed=5, fit_until_m=3.7)
+    doc = measured(truth)
+    assert _true_kinds(truth) == ["lower_bound", "sliding"]
+    assert [b["mu_kind"] for b in doc["bounces"]] == ["lower_bound", "sliding"]
+    assert abs(doc["bounces"][1]["mu"] - truth["mu"]) < 0.03
+
+
+def test_a_rolling_bounce_gives_mu_as_a_lower_bound(clip):
+    truth = clip("rolls", spin_hz=0.0, model="roll", seed=9)
+    doc = measured(truth)
+    assert [b["mu_kind"] for b in doc["bounces"]] == ["lower_bound", "lower_bound"]
+    assert all(abs(b["slip_out_mps"]) < 0.1 for b in doc["bounces"])
+    assert doc["bounces"][0]["mu"] < truth["mu"] - 0.05  # the friction stopped early: mu under-reads
+    assert "mu ≥" in rig("measure", "video", truth["file"], *ruler_args(truth)).stdout
+    # scaled by the ball alone, v_x is known to a few per cent only: no slip is read into that
+    uncalibrated = json.loads(rig("measure", "video", truth["file"], "--json").stdout)
+    assert uncalibrated["bounces"][0]["mu_kind"] == "lower_bound"
+
+
+def test_mu_kind_is_unknown_when_the_clip_ends_before_the_spin_after_the_bounce_shows(clip):
+    t_b2 = clip("slides", spin_hz=-9.0, mu=0.25, seed=8)["bounces"][1]["t_s"]
+    truth = clip("slides", spin_hz=-9.0, mu=0.25, seed=8, duration_s=t_b2 + 9 / 240)
+    doc = measured(truth)
+    assert [b["mu_kind"] for b in doc["bounces"]] == ["sliding", "unknown"]
+    assert doc["bounces"][1]["spin_out_hz"] is None
+    assert any("bounce 2: the spin after it was not measured" in w for w in doc["warnings"])

@@ -13,13 +13,15 @@ from spinrig.host.base.errors import BadInput, NotMeasured
 from spinrig.host.experiment.video import bounces as bounce_fit
 from spinrig.host.experiment.video import calibration
 from spinrig.host.experiment.video.decode import PHONE_FPS_BELOW, cv2_module, open_video
+from spinrig.host.experiment.video.spin import COVERAGE as SPIN_COVERAGE
 from spinrig.host.experiment.video.spin import fit_rate, marker_angle
 from spinrig.host.experiment.video.track import track
+from spinrig.sim.params import DEFAULTS, PLUS_MINUS
 
-BALL_RADIUS_M = 0.0325  # the sim's `radius` and its uncertainty (sim/params.py)
-BALL_RADIUS_UNC_M = 0.0001
-G = 9.81
-CONTACT_TIME_S = 0.004  # the sim's contact_time: gravity's share of the normal impulse
+BALL_RADIUS_M = DEFAULTS["radius"]  # the sim's ball and its uncertainty
+BALL_RADIUS_UNC_M = PLUS_MINUS["radius"]
+G = DEFAULTS["g"]
+CONTACT_TIME_S = DEFAULTS["contact_time"]  # gravity's share of the normal impulse
 ORIGIN_REST_PX = 0.1  # the resting ball's centroid, averaged over its whole silhouette
 ORIGIN_GIVEN_PX = 0.5  # a clicked --origin
 ROLLING_SLIP_MPS = 0.1  # slower slip after a bounce: the ball reached rolling, friction is a lower bound
@@ -128,18 +130,65 @@ def _spin(tr, frames_idx, t, radius_px, forward_sign):
     return fit_rate(frames_idx, t, angles, elong, forward_sign)
 
 
+def _slip(vx, vx_unc, spin):
+    """(u, standard uncertainty) of the contact point's speed u = v_x - R omega (m/s, omega > 0
+    topspin); (None, None) without the spin. vx_unc holds the fit's and the scale's share."""
+    if spin is None or spin.hz is None:
+        return None, None
+    r_omega = 2 * math.pi * BALL_RADIUS_M
+    return vx - r_omega * spin.hz, math.hypot(vx_unc, r_omega * spin.unc_hz / SPIN_COVERAGE)
+
+
+def mu_kind(mu, slip_in, slip_out):
+    """What mu = |dv_x| / (dv_y + g t_contact) is, from the slips (u, uncertainty) before and after.
+
+    "sliding": the slip kept its sign and stayed clear of zero (ROLLING_SLIP_MPS and twice its
+    uncertainty), so friction acted throughout the contact and mu is the friction coefficient;
+    "lower_bound": the contact point stopped (the ball rolled or gripped, or its slip reversed),
+    so friction stopped early and the coefficient is at least mu; "unknown": a spin before or
+    after the bounce was not measured.
+    """
+    if mu is None or slip_in[0] is None or slip_out[0] is None:
+        return "unknown"
+    clear = lambda u, unc: abs(u) > max(ROLLING_SLIP_MPS, SPIN_COVERAGE * unc)  # noqa: E731
+    if clear(*slip_in) and clear(*slip_out) and (slip_in[0] > 0) == (slip_out[0] > 0):
+        return "sliding"
+    return "lower_bound"
+
+
 def _bounce_doc(fit, cal, spin_in, spin_out, number, warnings):
     s = cal.px_per_m
     vx_in, vy_in = fit.v_in[0] / s, fit.v_in[1] / s
     vx_out, vy_out = fit.v_out[0] / s, fit.v_out[1] / s
     e_y = -vy_out / vy_in if vy_in < 0 else None
     mu = abs(vx_out - vx_in) / (vy_out - vy_in + G * CONTACT_TIME_S) if vy_out > vy_in else None
-    if mu is not None and spin_in is not None and spin_out is not None:
-        slip_out = vx_out - BALL_RADIUS_M * 2 * math.pi * spin_out
-        if abs(slip_out) < ROLLING_SLIP_MPS:
-            warnings.append(f"bounce {number}: the ball left it rolling, so friction stopped early: mu >= {mu:.3f}")
+    vx_unc = [math.hypot(fit.vx_unc[n] / s, vx * cal.rel_unc) for n, vx in enumerate((vx_in, vx_out))]
+    slip_in, slip_out = _slip(vx_in, vx_unc[0], spin_in), _slip(vx_out, vx_unc[1], spin_out)
+    kind = mu_kind(mu, slip_in, slip_out)
+    if kind == "lower_bound":
+        warnings.append(
+            f"bounce {number}: the ball stopped sliding (slip {slip_in[0]:+.2f} m/s in, {slip_out[0]:+.2f} out), "
+            f"so friction stopped early: mu >= {mu:.3f}, a lower bound"
+        )
+    elif kind == "unknown" and mu is not None and slip_in[0] is not None:
+        warnings.append(
+            f"bounce {number}: the spin after it was not measured, so mu {mu:.3f} may be a lower bound "
+            "(it is the friction coefficient only if the ball slid throughout)"
+        )
     return dict(
-        t_s=fit.t_s, x_m=None, vx_in=vx_in, vy_in=vy_in, vx_out=vx_out, vy_out=vy_out, e_y=e_y, mu=mu, unc_m=None
+        t_s=fit.t_s,
+        x_m=None,
+        vx_in=vx_in,
+        vy_in=vy_in,
+        vx_out=vx_out,
+        vy_out=vy_out,
+        e_y=e_y,
+        mu=mu,
+        mu_kind=kind,
+        spin_out_hz=spin_out.hz if spin_out else None,
+        slip_in_mps=slip_in[0],
+        slip_out_mps=slip_out[0],
+        unc_m=None,
     )
 
 
@@ -239,15 +288,19 @@ def _analyse(path, *, fps, ruler, ruler_m, scale, origin) -> VideoResult:
     t_b2 = fits[1].t_s if fits[1] else math.inf
     in_flight1 = (t > t_first + period) & (t < t_b1 - 1.5 * period)
     spin1 = _spin(tr, idx[in_flight1], t[in_flight1], radius_px, forward_sign)
-    spin2 = None
+    spin2 = spin3 = None
     if fits[0]:
         in_flight2 = (t > t_b1 + 1.5 * period) & (t < t_b2 - 1.5 * period)
         spin2 = _spin(tr, idx[in_flight2], t[in_flight2], radius_px, forward_sign)
+    if fits[1]:  # after the 2nd bounce, up to a 3rd: whether the ball slid through the 2nd
+        t_b3 = t[found[2]] if len(found) > 2 else math.inf
+        in_flight3 = (t > t_b2 + 1.5 * period) & (t < t_b3 - 1.5 * period)
+        spin3 = _spin(tr, idx[in_flight3], t[in_flight3], radius_px, forward_sign)
     if spin1.hz is None:
         warnings.append(f"spin not measured: {spin1.why} (draw a black line around the ball)")
 
     bounce_docs = []
-    spins = (spin1.hz, spin2.hz if spin2 else None, None)
+    spins = (spin1, spin2, spin3)
     distance_unc = []
     for n, f in enumerate(fits):
         if f is None:
@@ -287,6 +340,6 @@ def _analyse(path, *, fps, ruler, ruler_m, scale, origin) -> VideoResult:
         warnings=warnings,
         analysis_s=time.perf_counter() - start,
         details=dict(
-            track=tr, calibration=cal, t=t, u=u, v=v, index=idx, fits=fits, spins=(spin1, spin2), launch=launch
+            track=tr, calibration=cal, t=t, u=u, v=v, index=idx, fits=fits, spins=(spin1, spin2, spin3), launch=launch
         ),
     )

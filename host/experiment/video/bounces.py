@@ -28,6 +28,7 @@ class BounceFit:
     v_in: tuple  # (forward, up) px/s
     v_out: tuple
     u_unc_px: float  # standard uncertainty of the contact's forward position
+    vx_unc: tuple  # standard uncertainties of the forward velocities in and out (px/s)
     coef: tuple  # (u coefficients, v coefficients) of the joint model, for pictures
     frames: np.ndarray
 
@@ -101,6 +102,7 @@ def fit(t, u, v, j, lo_s, hi_s):
         v_in=(float(cu[1]), float(cv[1])),
         v_out=(float(cu[3]), float(cv[3])),
         u_unc_px=u_unc,
+        vx_unc=(math.sqrt(cov[1, 1]), math.sqrt(cov[3, 3])),
         coef=(tuple(cu), tuple(cv)),
         frames=np.flatnonzero(near),
     )

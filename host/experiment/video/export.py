@@ -7,6 +7,8 @@ import math
 
 import numpy as np
 
+from spinrig.sim.params import sense
+
 TRACK_FIELDS = ("frame", "t_s", "x_px", "y_px", "forward_m", "up_m", "radius_px", "partial", "marker_angle_deg")
 
 
@@ -47,6 +49,16 @@ def _pm(value, unc, unit, digits):
     return f"{value:.{digits}f} {unit} ± {unc:.{digits}f}" if unc is not None else f"{value:.{digits}f} {unit}"
 
 
+def mu_text(bounce):
+    """A bounce's mu as a person reads it: "0.389" (the ball slid throughout: the friction
+    coefficient), "≥0.362" (it stopped sliding: a lower bound), "0.389?" (not known which), "-"."""
+    mu = bounce.get("mu")
+    if mu is None:
+        return "-"
+    kind = bounce.get("mu_kind")
+    return f"{mu:.3f}" if kind == "sliding" else f"≥{mu:.3f}" if kind == "lower_bound" else f"{mu:.3f}?"
+
+
 def summary(result):
     """The short block `rig measure video` prints."""
     r = result
@@ -58,13 +70,12 @@ def summary(result):
         f"  1st bounce  {_pm(r.first_bounce_m, r.first_bounce_unc_m, 'm', 4)}",
     ]
     if r.spin_hz is not None:
-        sense = "topspin" if r.spin_hz > 0 else "backspin"
         after = (
             f"; after the 1st bounce {r.spin_after_hz:+.2f} ± {r.spin_after_unc_hz:.2f} Hz"
             if r.spin_after_hz is not None
             else ""
         )
-        lines.append(f"  spin        {r.spin_hz:+.3f} Hz ± {r.spin_unc_hz:.3f} ({sense}){after}")
+        lines.append(f"  spin        {r.spin_hz:+.3f} Hz ± {r.spin_unc_hz:.3f} ({sense(r.spin_hz)}){after}")
     else:
         lines.append("  spin        not measured")
     if r.launch_speed_mps is not None:
@@ -73,10 +84,9 @@ def summary(result):
         )
     for n, b in enumerate(r.bounces, 1):
         e = f"{b['e_y']:.3f}" if b["e_y"] is not None else "-"
-        mu = f"{b['mu']:.3f}" if b["mu"] is not None else "-"
         lines.append(
             f"  bounce {n}    t {b['t_s']:.4f} s   v in ({b['vx_in']:+.2f}, {b['vy_in']:+.2f})  "
-            f"out ({b['vx_out']:+.2f}, {b['vy_out']:+.2f}) m/s   e_y {e}   mu {mu}"
+            f"out ({b['vx_out']:+.2f}, {b['vy_out']:+.2f}) m/s   e_y {e}   mu {mu_text(b)}"
         )
     lines += [f"  warning: {w}" for w in r.warnings]
     return "\n".join(lines)

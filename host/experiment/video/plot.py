@@ -5,6 +5,7 @@ from __future__ import annotations
 import numpy as np
 
 from spinrig.host.experiment.video import bounces as bounce_fit
+from spinrig.host.experiment.video.export import mu_text
 
 
 def _image_points(cal, origin, u, v):
@@ -62,7 +63,8 @@ def plot(result, path):
     fig.suptitle(f"{result.file}: 2nd bounce {second}, spin {spin}", fontsize=11, y=0.995)
 
     axa = fig.add_axes([0.07, 0.45 / total, 0.55, 1.9 / total])
-    for label, fit, colour in (("flight 1", d["spins"][0], "#1565c0"), ("after bounce 1", d["spins"][1], "#2e7d32")):
+    flights = zip(("flight 1", "after bounce 1", "after bounce 2"), d["spins"], ("#1565c0", "#2e7d32", "#ef6c00"))
+    for label, fit, colour in flights:
         if fit is None or fit.hz is None:
             continue
         axa.plot(fit.t, np.degrees(fit.angles), ".", ms=3, color=colour)
@@ -87,8 +89,7 @@ def plot(result, path):
         lines.append(f"launch {result.launch_speed_mps:.3f} m/s at {result.launch_angle_deg:+.1f}°")
     for n, b in enumerate(result.bounces, 1):
         e = f"{b['e_y']:.3f}" if b["e_y"] is not None else "-"
-        mu = f"{b['mu']:.3f}" if b["mu"] is not None else "-"
-        lines.append(f"bounce {n}: e_y {e}, mu {mu}")
+        lines.append(f"bounce {n}: e_y {e}, mu {mu_text(b)}")
     fig.text(0.67, 1.9 / total, "\n".join(lines), fontsize=10, va="top", family="monospace")
     fig.savefig(path)
     plt.close(fig)

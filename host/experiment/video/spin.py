@@ -5,8 +5,10 @@ marker great circle (its plane holds the axis) shows as a dark line through the 
 angle grows at 2 pi spin. The line is picked out by a black-hat filter (dark and thin against
 its surroundings), which ignores the ball's fixed, smooth shading; its angle is the principal
 axis of the filtered image's second moments about the silhouette's centre. The angle is known
-modulo pi, unwrapped frame to frame (unambiguous below fps/4 Hz), and a straight line fitted to
-it gives the rate; the fit's residuals give its uncertainty.
+modulo pi and unwrapped about a line (the rate from the median turn between consecutive frames,
+unambiguous below fps/4 Hz; each frame's angle taken within a quarter turn of the line, so one
+bad frame cannot shift the rest by half a turn), and a straight line fitted to it gives the rate;
+the fit's residuals give its uncertainty.
 """
 
 from __future__ import annotations
@@ -60,6 +62,24 @@ def marker_angle(pixels, centre, radius_px):
     return 0.5 * math.atan2(2 * m11, m20 - m02), spread / (m20 + m02) if m20 + m02 > 0 else 0.0
 
 
+def _wrap(angle):
+    """Into [-pi/2, pi/2): an angle known modulo pi, as near zero as it goes."""
+    return (np.asarray(angle) + math.pi / 2) % math.pi - math.pi / 2
+
+
+def _unwrap(t, raw):
+    """Angles known modulo pi made continuous about the line they turn along."""
+    dt = np.diff(t)
+    consecutive = dt < 1.5 * dt.min()
+    slope = float(np.median(_wrap(np.diff(raw)[consecutive]) / dt[consecutive]))
+    intercept = 0.5 * float(np.angle(np.exp(2j * (raw - slope * t)).mean()))
+    for _ in range(3):
+        line = slope * t + intercept
+        unwrapped = line + _wrap(raw - line)
+        slope, intercept = np.polyfit(t, unwrapped, 1)
+    return unwrapped
+
+
 def fit_rate(frames, t, angles, elongations, forward_sign):
     """SpinFit from per-frame marker angles; forward_sign is +1 when the ball flies to the image's right."""
     keep = [i for i, e in enumerate(elongations) if e is not None and e >= MIN_ELONGATION and angles[i] is not None]
@@ -68,7 +88,7 @@ def fit_rate(frames, t, angles, elongations, forward_sign):
         return SpinFit(None, None, np.array([], int), np.array([]), np.array([]), None, None, why)
     f = np.asarray(frames)[keep]
     tt = np.asarray(t, float)[keep]
-    a = np.unwrap(2.0 * np.asarray([angles[i] for i in keep], float)) / 2.0
+    a = _unwrap(tt, np.asarray([angles[i] for i in keep], float))
     use = np.ones(len(a), bool)
     for _ in range(3):  # drop frames whose angle the fit does not explain (a smeared or hidden line)
         slope, intercept = np.polyfit(tt[use], a[use], 1)

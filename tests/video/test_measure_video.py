@@ -250,3 +250,42 @@ def test_mu_kind_is_unknown_when_the_clip_ends_before_the_spin_after_the_bounce_
     assert [b["mu_kind"] for b in doc["bounces"]] == ["sliding", "unknown"]
     assert doc["bounces"][1]["spin_out_hz"] is None
     assert any("bounce 2: the spin after it was not measured" in w for w in doc["warnings"])
+
+
+def _bad_files(folder, good_video):
+    import cv2
+    import numpy as np
+
+    text = folder / "notes.mp4"
+    text.write_text("this is a text file, not a video\n" * 50)
+    truncated = folder / "truncated.mp4"
+    truncated.write_bytes(open(good_video, "rb").read()[:4096])
+    audio = folder / "sound.m4a"
+    subprocess.run(
+        ["ffmpeg", "-loglevel", "error", "-y", "-f", "lavfi", "-i", "sine=frequency=440:duration=1", str(audio)],
+        check=True,
+    )
+    still = np.full((540, 960, 3), 120, np.uint8)
+    png, jpg = folder / "frame.png", folder / "frame.jpg"
+    cv2.imwrite(str(png), still)
+    cv2.imwrite(str(jpg), still)
+    return {"text": text, "truncated": truncated, "audio": audio, "png": png, "jpg": jpg}
+
+
+def test_bad_files_give_one_line_on_stderr_from_the_real_command(clip, tmp_path):
+    """Through the console script: FFmpeg's and OpenCV's own warnings must not reach stderr."""
+    files = _bad_files(tmp_path, clip("backspin", spin_hz=-9.0, fit_until_m=3.7)["file"])
+    env = {k: v for k, v in os.environ.items() if not k.startswith("OPENCV_")}
+    for kind, path in files.items():
+        done = subprocess.run(
+            [sys.executable, "-m", "spinrig.host.cli", "measure", "video", str(path)],
+            capture_output=True,
+            text=True,
+            env=env,
+        )
+        assert done.returncode == 2, (kind, done.returncode, done.stderr)
+        assert len(done.stderr.splitlines()) == 1, (kind, done.stderr)
+        assert done.stdout == ""
+        assert "not a video" in done.stderr, (kind, done.stderr)
+        if kind in ("png", "jpg"):
+            assert "still image" in done.stderr

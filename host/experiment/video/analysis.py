@@ -12,7 +12,7 @@ from scipy.optimize import minimize_scalar
 from spinrig.host.base.errors import BadInput, NotMeasured
 from spinrig.host.experiment.video import bounces as bounce_fit
 from spinrig.host.experiment.video import calibration
-from spinrig.host.experiment.video.decode import PHONE_FPS_BELOW, cv2_module, open_video
+from spinrig.host.experiment.video.decode import PHONE_FPS_BELOW, cv2_module, open_video, refuse_still
 from spinrig.host.experiment.video.spin import COVERAGE as SPIN_COVERAGE
 from spinrig.host.experiment.video.spin import fit_rate, marker_angle
 from spinrig.host.experiment.video.track import track
@@ -221,6 +221,7 @@ def _analyse(path, *, fps, ruler, ruler_m, scale, origin) -> VideoResult:
         tr = track(cap, first)
     finally:
         cap.release()
+    refuse_still(info.path, tr.n_frames)
     seen = np.isfinite(tr.x)
     if not seen.any():
         raise NotMeasured(

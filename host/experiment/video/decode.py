@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import os
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -9,6 +10,7 @@ from spinrig.host.base.errors import BadInput
 
 INSTALL_HINT = "install the video extra: pip install 'spinrig[video]' (make setup does)"
 PHONE_FPS_BELOW = 100.0  # a container rate under this is likely a phone's slow motion stored at 30 fps
+MIN_FRAMES = 10  # fewer decoded frames: a still image (FFmpeg opens one as a 1-frame video), not a shot
 
 
 class VideoUnavailable(BadInput):
@@ -16,11 +18,18 @@ class VideoUnavailable(BadInput):
 
 
 def cv2_module():
-    """OpenCV, or a one-line BadInput saying how to install it."""
+    """OpenCV with its own and FFmpeg's logging silenced (a bad file is one line of ours, not their
+    warnings on stderr; set OPENCV_LOG_LEVEL / OPENCV_FFMPEG_LOGLEVEL to see them), or a one-line
+    BadInput saying how to install it."""
+    # read when OpenCV loads and when its FFmpeg backend first starts: set before either
+    os.environ.setdefault("OPENCV_LOG_LEVEL", "SILENT")
+    os.environ.setdefault("OPENCV_FFMPEG_LOGLEVEL", "-8")  # AV_LOG_QUIET
     try:
         import cv2
     except ImportError:
         raise VideoUnavailable(f"video analysis needs OpenCV: {INSTALL_HINT}") from None
+    if os.environ["OPENCV_LOG_LEVEL"] == "SILENT":  # OpenCV loaded earlier, before the variable was set
+        cv2.utils.logging.setLogLevel(cv2.utils.logging.LOG_LEVEL_SILENT)
     return cv2
 
 
@@ -67,6 +76,13 @@ def open_video(path):
         frame_count=int(cap.get(cv2.CAP_PROP_FRAME_COUNT) or 0),
     )
     return cap, info, frame
+
+
+def refuse_still(path, n_frames):
+    """A BadInput when the file decoded to fewer than MIN_FRAMES frames (a still image or a stub)."""
+    if n_frames < MIN_FRAMES:
+        what = "a still image" if n_frames == 1 else f"{n_frames} frames"
+        raise BadInput(f"{path} is not a video ({what}): give the shot's video, at least {MIN_FRAMES} frames")
 
 
 def frames(cap, first):

@@ -6,6 +6,7 @@ import click
 
 from spinrig.host.cli.main import json_flag, pass_options
 from spinrig.host.cli.output import emit_json
+from spinrig.host.cli.params import OutputFile
 
 
 class Numbers(click.ParamType):
@@ -26,13 +27,6 @@ class Numbers(click.ParamType):
         if len(numbers) != self.count or not all(abs(n) < float("inf") for n in numbers):
             self.fail(f"{value!r}: give {self.count} numbers separated by commas ({self.name})", param, ctx)
         return numbers
-
-
-def _writable(path, option):
-    from spinrig.host.base.errors import BadInput
-
-    if path is not None and not path.parent.exists():
-        raise BadInput(f"{option}: folder {path.parent} does not exist: create it or pick another path")
 
 
 @click.command("video")
@@ -60,12 +54,10 @@ def _writable(path, option):
 @click.option(
     "--plot",
     "plot_path",
-    type=click.Path(dir_okay=False, path_type=Path),
+    type=OutputFile(),
     help="Write a PNG to check the measurement by.",
 )
-@click.option(
-    "--track", "track_path", type=click.Path(dir_okay=False, path_type=Path), help="Write the per-frame track as CSV."
-)
+@click.option("--track", "track_path", type=OutputFile(), help="Write the per-frame track as CSV.")
 @pass_options
 def measure_video(options, file, fps, ruler, ruler_m, scale, origin, plot_path, track_path):
     """Distance to the 2nd bounce, both bounces and the spin from a shot's high-speed video.
@@ -81,15 +73,14 @@ def measure_video(options, file, fps, ruler, ruler_m, scale, origin, plot_path, 
       rig measure video shot.mp4 --scale 436.5 --plot shot.png --track shot.csv
       rig measure video phone.mov --fps 240 --json
     """
+    from spinrig.host.cli.output import write_output, write_plot
     from spinrig.host.experiment.video.analysis import analyse
-    from spinrig.host.experiment.video.export import summary, write_track
+    from spinrig.host.experiment.video.export import summary, track_csv
 
     if ruler_m is not None and ruler is None:
         from spinrig.host.base.errors import BadInput
 
         raise BadInput("--ruler-m goes with --ruler X1,Y1,X2,Y2: give the two marks' pixels too")
-    _writable(plot_path, "--plot")
-    _writable(track_path, "--track")
     if plot_path is not None:
         from spinrig.host.cli.exitcodes import simulation_errors
         from spinrig.sim.plots import _pyplot
@@ -97,12 +88,13 @@ def measure_video(options, file, fps, ruler, ruler_m, scale, origin, plot_path, 
         with simulation_errors():
             _pyplot()  # refuse before the analysis when matplotlib is missing
     result = analyse(file, fps=fps, ruler=ruler, ruler_m=ruler_m, scale=scale, origin=origin)
+    track = track_csv(result) if track_path is not None else None
     if plot_path is not None:
         from spinrig.host.experiment.video.plot import plot
 
-        plot(result, plot_path)
+        write_plot(plot_path, lambda file: plot(result, file))
     if track_path is not None:
-        write_track(result, track_path)
+        write_output(track_path, track)
     if options.json:
         emit_json(result.to_dict())
     else:

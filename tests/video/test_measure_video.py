@@ -289,3 +289,20 @@ def test_bad_files_give_one_line_on_stderr_from_the_real_command(clip, tmp_path)
         assert "not a video" in done.stderr, (kind, done.stderr)
         if kind in ("png", "jpg"):
             assert "still image" in done.stderr
+
+
+def test_an_output_path_that_cannot_be_created_is_refused_before_the_video_is_read(tmp_path):
+    video = tmp_path / "missing.mp4"  # never looked at: the option is refused first
+    line = one_line_error(rig("measure", "video", video, "--plot", "/proc/shot.png"), 2)
+    assert "--plot" in line and "/proc/shot.png" in line
+    line = one_line_error(rig("measure", "video", video, "--track", tmp_path / "no" / "shot.csv"), 2)
+    assert "--track" in line and "does not exist" in line
+
+
+@pytest.mark.skipif(not os.path.exists("/dev/full"), reason="needs /dev/full")
+def test_a_refused_write_is_one_line_and_exit_2(clip, tmp_path):
+    truth = clip("backspin", spin_hz=-9.0, fit_until_m=3.7)
+    line = one_line_error(rig("measure", "video", truth["file"], *ruler_args(truth), "--track", "/dev/full"), 2)
+    assert "cannot write /dev/full" in line
+    line = one_line_error(rig("measure", "video", truth["file"], *ruler_args(truth), "--plot", "/dev/full"), 2)
+    assert "cannot write /dev/full" in line

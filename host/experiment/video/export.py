@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import csv
+import io
 import math
 
 import numpy as np
@@ -12,7 +13,8 @@ from spinrig.sim.params import sense
 TRACK_FIELDS = ("frame", "t_s", "x_px", "y_px", "forward_m", "up_m", "radius_px", "partial", "marker_angle_deg")
 
 
-def write_track(result, path):
+def track_csv(result):
+    """The per-frame track as CSV text (written by the command, so a refused write is one line)."""
     d = result.details
     tr, cal = d["track"], d["calibration"]
     ox, oy = result.origin_px
@@ -20,27 +22,28 @@ def write_track(result, path):
     for fit in d["spins"]:
         if fit is not None and fit.hz is not None:
             angles.update(zip(fit.frames.tolist(), np.degrees(fit.angles).tolist()))
-    with open(path, "w", newline="") as f:
-        out = csv.writer(f)
-        out.writerow(TRACK_FIELDS)
-        for i in range(tr.n_frames):
-            if not math.isfinite(tr.x[i]):
-                continue
-            u, v = cal.along(tr.x[i] - ox, tr.y[i] - oy)
-            angle = angles.get(i)
-            out.writerow(
-                [
-                    i,
-                    f"{i / result.fps:.6f}",
-                    f"{tr.x[i]:.3f}",
-                    f"{tr.y[i]:.3f}",
-                    f"{float(u) / cal.px_per_m:.5f}",
-                    f"{float(v) / cal.px_per_m:.5f}",
-                    f"{math.sqrt(tr.area[i] / math.pi):.2f}",
-                    int(tr.partial[i]),
-                    "" if angle is None else f"{angle:.2f}",
-                ]
-            )
+    f = io.StringIO(newline="")
+    out = csv.writer(f)
+    out.writerow(TRACK_FIELDS)
+    for i in range(tr.n_frames):
+        if not math.isfinite(tr.x[i]):
+            continue
+        u, v = cal.along(tr.x[i] - ox, tr.y[i] - oy)
+        angle = angles.get(i)
+        out.writerow(
+            [
+                i,
+                f"{i / result.fps:.6f}",
+                f"{tr.x[i]:.3f}",
+                f"{tr.y[i]:.3f}",
+                f"{float(u) / cal.px_per_m:.5f}",
+                f"{float(v) / cal.px_per_m:.5f}",
+                f"{math.sqrt(tr.area[i] / math.pi):.2f}",
+                int(tr.partial[i]),
+                "" if angle is None else f"{angle:.2f}",
+            ]
+        )
+    return f.getvalue()
 
 
 def _pm(value, unc, unit, digits):

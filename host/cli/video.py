@@ -29,6 +29,35 @@ class Numbers(click.ParamType):
         return numbers
 
 
+class RulerLength(click.ParamType):
+    """The distance between two ruler marks in the tool's distance notation: 3, 3,0, 300cm, 3000mm."""
+
+    name = "METRES"
+    LOW_M, HIGH_M = 0.01, 20.0
+
+    def convert(self, value, param, ctx):
+        if isinstance(value, float):
+            return value
+        from spinrig.host.experiment.measure import EntryError, parse_distance
+
+        text = str(value).strip()
+        try:
+            metres = None if text.lower().startswith("px:") else parse_distance(text)
+        except EntryError:
+            metres = None
+        if metres is None or not (self.LOW_M <= metres <= self.HIGH_M):
+            self.fail(
+                f"{text!r}: give the distance between the two marks, {self.LOW_M * 100:g} cm to {self.HIGH_M:g} m, "
+                "in m or with its unit (3, 3,0, 300cm, 3000mm)",
+                param,
+                ctx,
+            )
+        return metres
+
+
+RULER_LENGTH = RulerLength()
+
+
 @click.command("video")
 @click.argument("file", type=click.Path(path_type=Path))
 @click.option(
@@ -39,9 +68,7 @@ class Numbers(click.ParamType):
 @click.option(
     "--ruler", type=Numbers(4, "X1,Y1,X2,Y2"), help="Pixels of two ruler marks --ruler-m apart (scale and level)."
 )
-@click.option(
-    "--ruler-m", type=click.FloatRange(min=0, min_open=True), help="The distance between the two --ruler marks, in m."
-)
+@click.option("--ruler-m", type=RULER_LENGTH, help="The distance between the two --ruler marks: 3, 300cm, 3000mm.")
 @click.option(
     "--scale",
     type=click.FloatRange(min=0, min_open=True),
@@ -119,8 +146,8 @@ def video_options(command):
         ),
         click.option(
             "--video-ruler-m",
-            type=click.FloatRange(min=0, min_open=True),
-            help="Distance between the --video-ruler marks, in m.",
+            type=RULER_LENGTH,
+            help="Distance between the --video-ruler marks: 3, 300cm, 3000mm.",
         ),
         click.option(
             "--video-ruler",

@@ -132,6 +132,12 @@ def test_session_measure_refuses_an_empty_folder_and_writes_nothing(xdg, tmp_pat
         rig("session", "measure", "empty", tmp_path, "--video-ruler", "1,1,1,1", "--video-ruler-m", "3"), 2
     )
     assert "zero length" in line
+    line = one_line_error(
+        rig("session", "measure", "empty", tmp_path, "--video-ruler", "1,1,1,1", "--video-ruler-m", "300cm"), 2
+    )
+    assert "zero length" in line  # 300cm taken: the marks are what is refused
+    line = one_line_error(rig("session", "measure", "empty", tmp_path, "--video-ruler-m", "0,0"), 2)
+    assert "--video-ruler-m" in line and "1 cm to 20 m" in line
     assert all(s.video_path is None for s in logged_shots("empty"))
 
 

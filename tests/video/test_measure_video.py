@@ -164,6 +164,10 @@ def test_a_damaged_video_exits_2(clip, tmp_path):
         (["--ruler", "100,500,900,500", "--ruler-m", "3", "--scale", "300"], "not both"),
         (["--scale", "0"], "--scale"),
         (["--fps", "-5"], "--fps"),
+        (["--ruler", "100,500,900,500", "--ruler-m", "0"], "1 cm to 20 m"),
+        (["--ruler", "100,500,900,500", "--ruler-m", "30m"], "1 cm to 20 m"),
+        (["--ruler", "100,500,900,500", "--ruler-m", "px:10/ruler:5"], "1 cm to 20 m"),
+        (["--ruler", "100,500,900,500", "--ruler-m", "three"], "300cm"),
     ],
 )
 def test_bad_options_exit_2_before_anything_is_read(tmp_path, args, words):
@@ -306,3 +310,13 @@ def test_a_refused_write_is_one_line_and_exit_2(clip, tmp_path):
     assert "cannot write /dev/full" in line
     line = one_line_error(rig("measure", "video", truth["file"], *ruler_args(truth), "--plot", "/dev/full"), 2)
     assert "cannot write /dev/full" in line
+
+
+def test_ruler_length_takes_the_tools_distance_notation(clip):
+    truth = clip("backspin", spin_hz=-9.0, fit_until_m=3.7)
+    ruler = ruler_args(truth)[:2]
+    metres = measured(truth)["second_bounce_m"]
+    for length in ("300cm", "3000mm", "3,0"):
+        result = rig("measure", "video", truth["file"], *ruler, "--ruler-m", length, "--json")
+        assert result.exit_code == 0, result.stderr
+        assert json.loads(result.stdout)["second_bounce_m"] == pytest.approx(metres, rel=1e-12)

@@ -320,3 +320,29 @@ def test_ruler_length_takes_the_tools_distance_notation(clip):
         result = rig("measure", "video", truth["file"], *ruler, "--ruler-m", length, "--json")
         assert result.exit_code == 0, result.stderr
         assert json.loads(result.stdout)["second_bounce_m"] == pytest.approx(metres, rel=1e-12)
+
+
+def test_a_clip_starting_mid_flight_measures_from_the_first_frame_with_a_frames_flight_of_uncertainty(clip):
+    from conftest import SMALL
+    from render import Shot, _flights, _state
+
+    recipe = dict(spin_hz=-9.0, fit_until_m=3.7, rest_s=-0.05)  # released 12 frames before the clip starts
+    truth = clip("midflight", **recipe)
+    x0 = _state(_flights(Shot(**{**SMALL, **recipe}))[0], 0.0)[0]  # where the ball is in frame 0
+    doc = measured(truth)
+    assert doc["origin_source"] == "frame-0"
+    one_frame = truth["launch_speed_mps"] / 240
+    for got, want in (("first_bounce_m", 0), ("second_bounce_m", 1)):
+        error = abs(doc[got] - (truth["bounces"][want]["x_m"] - x0))
+        assert error < DISTANCE_MM / 1000 and error < doc[got.replace("_m", "_unc_m")]
+        assert doc[got.replace("_m", "_unc_m")] >= one_frame
+    assert any("not seen at rest" in w and "not from the launcher" in w for w in doc["warnings"])
+
+
+def test_a_clip_ending_before_the_second_bounce_says_record_longer(clip):
+    t_b2 = clip("backspin", spin_hz=-9.0, fit_until_m=3.7)["bounces"][1]["t_s"]
+    truth = clip("backspin", spin_hz=-9.0, fit_until_m=3.7, duration_s=t_b2 - 0.05)
+    doc = measured(truth)
+    assert doc["second_bounce_m"] is None and doc["first_bounce_m"] is not None
+    (why,) = [w for w in doc["warnings"] if "bounce 2" in w]
+    assert "record longer" in why and "still in view" in why and "camera back" not in why

@@ -24,6 +24,7 @@ G = DEFAULTS["g"]
 CONTACT_TIME_S = DEFAULTS["contact_time"]  # gravity's share of the normal impulse
 ORIGIN_REST_PX = 0.1  # the resting ball's centroid, averaged over its whole silhouette
 ORIGIN_GIVEN_PX = 0.5  # a clicked --origin
+ORIGIN_SEEN_PX = 2.0  # a moving ball's fitted place (and, on top, a frame's flight for the release)
 ROLLING_SLIP_MPS = 0.1  # slower slip after a bounce: the ball reached rolling, friction is a lower bound
 
 
@@ -41,7 +42,7 @@ class VideoResult:
     scale_source: str  # ruler | scale | ball
     ball_radius_px: float
     origin_px: list
-    origin_source: str  # rest | --origin | first-seen
+    origin_source: str  # rest | --origin | frame-0 (moving from the first frame) | first-seen
     launch_frame: int | None
     launch_speed_mps: float | None
     launch_angle_deg: float | None
@@ -117,6 +118,26 @@ def _launch(t, u, v, t_first, t_end, period):
     # as polynomials in (t - t0), highest power first, for drawing
     pu, pv = np.r_[cu[::-1], 0.0], np.r_[cv[::-1], 0.0]
     return t0, (cu[0], cv[0]), (pu, pv, t0, ts[-1])
+
+
+def _moving_origin(t, u, v, t_bounce, first_seen, period):
+    """((du, dv) px, uncertainty px, source) of the origin for a ball never seen at rest.
+
+    The ball already moving in the first frame (which is the scene, so it is first seen in the
+    next): its place in that first frame, from cubics through the first flight (u, v are from
+    where it was first seen); seen first later: its fitted place then. The release may have been
+    up to a frame before, so the uncertainty is at least one frame's flight. None when the first
+    flight has too few frames to fit.
+    """
+    pick = t < t_bounce - 2 * period
+    if pick.sum() < 8:
+        return None
+    t_origin = 0.0 if first_seen <= 1 else first_seen * period
+    pu, pv = np.polyfit(t[pick], u[pick], 3), np.polyfit(t[pick], v[pick], 3)
+    speed = math.hypot(np.polyval(np.polyder(pu), t_origin), np.polyval(np.polyder(pv), t_origin))
+    unc = math.hypot(ORIGIN_SEEN_PX, speed * period)
+    shift = (float(np.polyval(pu, t_origin)), float(np.polyval(pv, t_origin)))
+    return shift, unc, "frame-0" if first_seen <= 1 else "first-seen"
 
 
 def _spin(tr, frames_idx, t, radius_px, forward_sign):
@@ -242,8 +263,7 @@ def _analyse(path, *, fps, ruler, ruler_m, scale, origin) -> VideoResult:
     else:
         first_seen = int(np.flatnonzero(whole)[0])
         ox, oy = tr.x[first_seen], tr.y[first_seen]
-        origin_source, origin_unc = "first-seen", 2.0
-        warnings.append("the ball was not seen at rest in the launcher: distances are from where it was first seen")
+        origin_source, origin_unc = "first-seen", ORIGIN_SEEN_PX
     idx = np.flatnonzero(whole)
     cal = cal.toward(tr.x[idx[-1]] - tr.x[idx[0]])
     t = idx / rate
@@ -252,6 +272,22 @@ def _analyse(path, *, fps, ruler, ruler_m, scale, origin) -> VideoResult:
     t_first = (tr.launch_frame or 0) / rate
 
     found = bounce_fit.candidates(t, v, radius_px)
+    if origin_source == "first-seen":
+        moved = _moving_origin(t, u, v, t[found[0]] if found else math.inf, first_seen, period)
+        if moved is not None:
+            (du, dv), origin_unc, origin_source = moved
+            ox += du * cal.forward[0] + dv * cal.up[0]
+            oy += du * cal.forward[1] + dv * cal.up[1]
+            u, v = u - du, v - dv
+            flown = math.sqrt(origin_unc**2 - ORIGIN_SEEN_PX**2) / cal.px_per_m * 1000
+            where = "in the first frame" if origin_source == "frame-0" else f"at frame {first_seen}, first seen"
+            warnings.append(
+                f"the ball was not seen at rest in the launcher: distances are from where it was {where} "
+                f"(fitted), not from the launcher, +-{flown:.0f} mm (a frame's flight) for when it left: "
+                "start recording with the ball at rest in the launcher"
+            )
+        else:
+            warnings.append("the ball was not seen at rest in the launcher: distances are from where it was first seen")
     fits = []
     lo = t_first + 0.5 * period
     for n, j in enumerate(found[:2]):
@@ -264,12 +300,16 @@ def _analyse(path, *, fps, ruler, ruler_m, scale, origin) -> VideoResult:
     left_frame = tr.partial[last_seen] or last_seen < tr.n_frames - 2
     for n, f in enumerate(fits, 1):
         if f is None:
-            why = (
-                f"the ball left the frame at {last_seen / rate:.3f} s before bounce {n} (or right after it)"
-                if left_frame
-                else f"bounce {n} not seen: the clip ends first"
-            )
-            warnings.append(f"{why}: widen the view or move the camera back")
+            if left_frame:
+                warnings.append(
+                    f"the ball left the frame at {last_seen / rate:.3f} s before bounce {n} (or right after it): "
+                    "widen the view or move the camera back"
+                )
+            else:
+                warnings.append(
+                    f"bounce {n} not seen: the clip ends at {(tr.n_frames - 1) / rate:.3f} s with the ball "
+                    "still in view: record longer"
+                )
             break
 
     launch = _launch(t, u, v, t_first, fits[0].t_s - period if fits[0] else math.inf, period)

@@ -46,6 +46,14 @@ def track_csv(result):
     return f.getvalue()
 
 
+ORIGIN_TEXT = {
+    "rest": "at rest",
+    "--origin": "at --origin",
+    "frame-0": "in the first frame",
+    "first-seen": "first seen",
+}
+
+
 def _pm(value, unc, unit, digits):
     if value is None:
         return "not measured"
@@ -69,7 +77,7 @@ def summary(result):
         f"{r.file}: {r.frames} frames at {r.fps:g} fps ({r.fps_source}), {r.width}x{r.height}, "
         f"ball radius {r.ball_radius_px:.1f} px, scale {r.scale_px_per_m:.1f} px/m ({r.scale_source})",
         f"  2nd bounce  {_pm(r.second_bounce_m, r.second_bounce_unc_m, 'm', 4)}   from the ball's centre "
-        f"{'at rest' if r.origin_source == 'rest' else r.origin_source}",
+        f"{ORIGIN_TEXT.get(r.origin_source, r.origin_source)}",
         f"  1st bounce  {_pm(r.first_bounce_m, r.first_bounce_unc_m, 'm', 4)}",
     ]
     if r.spin_hz is not None:

@@ -346,3 +346,18 @@ def test_a_clip_ending_before_the_second_bounce_says_record_longer(clip):
     assert doc["second_bounce_m"] is None and doc["first_bounce_m"] is not None
     (why,) = [w for w in doc["warnings"] if "bounce 2" in w]
     assert "record longer" in why and "still in view" in why and "camera back" not in why
+
+
+def test_summary_names_the_spins_sense_as_the_sim_does(clip):
+    import dataclasses
+
+    from spinrig.host.experiment.video.analysis import analyse
+    from spinrig.host.experiment.video.export import summary
+    from spinrig.sim.params import sense
+
+    truth = clip("backspin", spin_hz=-9.0, fit_until_m=3.7)
+    result = analyse(truth["file"], scale=truth["px_per_m"])
+    assert "(backspin)" in summary(result)
+    for spin in (0.0, 4.0):
+        assert f"({sense(spin)})" in summary(dataclasses.replace(result, spin_hz=spin))
+    assert "(no spin)" in summary(dataclasses.replace(result, spin_hz=0.0))

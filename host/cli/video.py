@@ -6,6 +6,7 @@ import click
 
 from spinrig.host.cli.main import json_flag, pass_options
 from spinrig.host.cli.output import emit_json
+from spinrig.host.cli.params import OutputFile
 
 
 class Numbers(click.ParamType):
@@ -28,11 +29,33 @@ class Numbers(click.ParamType):
         return numbers
 
 
-def _writable(path, option):
-    from spinrig.host.base.errors import BadInput
+class RulerLength(click.ParamType):
+    """The distance between two ruler marks in the tool's distance notation: 3, 3,0, 300cm, 3000mm."""
 
-    if path is not None and not path.parent.exists():
-        raise BadInput(f"{option}: folder {path.parent} does not exist: create it or pick another path")
+    name = "METRES"
+    LOW_M, HIGH_M = 0.01, 20.0
+
+    def convert(self, value, param, ctx):
+        if isinstance(value, float):
+            return value
+        from spinrig.host.experiment.measure import EntryError, parse_distance
+
+        text = str(value).strip()
+        try:
+            metres = None if text.lower().startswith("px:") else parse_distance(text)
+        except EntryError:
+            metres = None
+        if metres is None or not (self.LOW_M <= metres <= self.HIGH_M):
+            self.fail(
+                f"{text!r}: give the distance between the two marks, {self.LOW_M * 100:g} cm to {self.HIGH_M:g} m, "
+                "in m or with its unit (3, 3,0, 300cm, 3000mm)",
+                param,
+                ctx,
+            )
+        return metres
+
+
+RULER_LENGTH = RulerLength()
 
 
 @click.command("video")
@@ -45,9 +68,7 @@ def _writable(path, option):
 @click.option(
     "--ruler", type=Numbers(4, "X1,Y1,X2,Y2"), help="Pixels of two ruler marks --ruler-m apart (scale and level)."
 )
-@click.option(
-    "--ruler-m", type=click.FloatRange(min=0, min_open=True), help="The distance between the two --ruler marks, in m."
-)
+@click.option("--ruler-m", type=RULER_LENGTH, help="The distance between the two --ruler marks: 3, 300cm, 3000mm.")
 @click.option(
     "--scale",
     type=click.FloatRange(min=0, min_open=True),
@@ -60,12 +81,10 @@ def _writable(path, option):
 @click.option(
     "--plot",
     "plot_path",
-    type=click.Path(dir_okay=False, path_type=Path),
+    type=OutputFile(),
     help="Write a PNG to check the measurement by.",
 )
-@click.option(
-    "--track", "track_path", type=click.Path(dir_okay=False, path_type=Path), help="Write the per-frame track as CSV."
-)
+@click.option("--track", "track_path", type=OutputFile(), help="Write the per-frame track as CSV.")
 @pass_options
 def measure_video(options, file, fps, ruler, ruler_m, scale, origin, plot_path, track_path):
     """Distance to the 2nd bounce, both bounces and the spin from a shot's high-speed video.
@@ -81,15 +100,14 @@ def measure_video(options, file, fps, ruler, ruler_m, scale, origin, plot_path, 
       rig measure video shot.mp4 --scale 436.5 --plot shot.png --track shot.csv
       rig measure video phone.mov --fps 240 --json
     """
+    from spinrig.host.cli.output import write_output, write_plot
     from spinrig.host.experiment.video.analysis import analyse
-    from spinrig.host.experiment.video.export import summary, write_track
+    from spinrig.host.experiment.video.export import summary, track_csv
 
     if ruler_m is not None and ruler is None:
         from spinrig.host.base.errors import BadInput
 
         raise BadInput("--ruler-m goes with --ruler X1,Y1,X2,Y2: give the two marks' pixels too")
-    _writable(plot_path, "--plot")
-    _writable(track_path, "--track")
     if plot_path is not None:
         from spinrig.host.cli.exitcodes import simulation_errors
         from spinrig.sim.plots import _pyplot
@@ -97,12 +115,13 @@ def measure_video(options, file, fps, ruler, ruler_m, scale, origin, plot_path, 
         with simulation_errors():
             _pyplot()  # refuse before the analysis when matplotlib is missing
     result = analyse(file, fps=fps, ruler=ruler, ruler_m=ruler_m, scale=scale, origin=origin)
+    track = track_csv(result) if track_path is not None else None
     if plot_path is not None:
         from spinrig.host.experiment.video.plot import plot
 
-        plot(result, plot_path)
+        write_plot(plot_path, lambda file: plot(result, file))
     if track_path is not None:
-        write_track(result, track_path)
+        write_output(track_path, track)
     if options.json:
         emit_json(result.to_dict())
     else:
@@ -127,8 +146,8 @@ def video_options(command):
         ),
         click.option(
             "--video-ruler-m",
-            type=click.FloatRange(min=0, min_open=True),
-            help="Distance between the --video-ruler marks, in m.",
+            type=RULER_LENGTH,
+            help="Distance between the --video-ruler marks: 3, 300cm, 3000mm.",
         ),
         click.option(
             "--video-ruler",
@@ -182,6 +201,7 @@ def session_measure(options, name, folder, video_ruler, video_ruler_m, video_sca
     from spinrig.host.base.errors import BadInput, RigError
     from spinrig.host.cli.output import table
     from spinrig.host.experiment.shotlog import ShotLog
+    from spinrig.host.experiment.video.export import mu_text
     from spinrig.host.experiment.video.shots import analyse_shot, match, videos_in
 
     kwargs = analysis_options(video_ruler, video_ruler_m, video_scale, video_fps)
@@ -220,6 +240,7 @@ def session_measure(options, name, folder, video_ruler, video_ruler_m, video_sca
                     "spin_hz": r.spin_hz if r else None,
                     "e_y": r.bounces[0]["e_y"] if r and r.bounces else None,
                     "mu": r.bounces[0]["mu"] if r and r.bounces else None,
+                    "mu_kind": r.bounces[0]["mu_kind"] if r and r.bounces else None,
                     "problem": problem,
                 }
             )
@@ -242,7 +263,7 @@ def session_measure(options, name, folder, video_ruler, video_ruler_m, video_sca
                             fmt(r["second_bounce_m"], ".4f"),
                             fmt(r["spin_hz"], "+.2f"),
                             fmt(r["e_y"], ".3f"),
-                            fmt(r["mu"], ".3f"),
+                            mu_text(r) if r["mu"] is not None else "-",
                             r["problem"] or "",
                         ]
                         for r in rows

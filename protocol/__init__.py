@@ -5,7 +5,17 @@ ack(), nak() and event() build spec-checked messages; the catalog gives the tabl
 states, faults, config keys) by name, code or id. PROTOCOL.md documents the protocol.
 """
 
-from ._tables import BAUD, ESTOP_BYTE, MAX_FIELDS, MAX_FRAME_BYTES, PROTOCOL_VERSION, SCHEMA_HASH, SEQ_MAX
+from ._tables import (
+    BAUD,
+    ESTOP_BYTE,
+    HELD_EVENTS,
+    MANUAL_FIRE_MS,
+    MAX_FIELDS,
+    MAX_FRAME_BYTES,
+    PROTOCOL_VERSION,
+    SCHEMA_HASH,
+    SEQ_MAX,
+)
 from .catalog import (
     BITS,
     CAPS,
@@ -46,6 +56,8 @@ __all__ = [
     "BAUD",
     "ESTOP",
     "ESTOP_BYTE",
+    "HELD_EVENTS",
+    "MANUAL_FIRE_MS",
     "MAX_FIELDS",
     "MAX_FRAME_BYTES",
     "PROTOCOL_VERSION",

@@ -47,12 +47,20 @@ class ConfigKey:
     default: int
     doc: str
     values: tuple[int, ...] = ()  # the only values allowed within min..max; () = all of them
+    min_nonzero: int = 0  # > 0: besides 0 (off), only min_nonzero..max are allowed
 
     def allows(self, value: int) -> bool:
-        return self.min <= value <= self.max and (not self.values or value in self.values)
+        if not self.min <= value <= self.max:
+            return False
+        if self.min_nonzero and value and value < self.min_nonzero:
+            return False
+        return not self.values or value in self.values
 
     def describe_values(self) -> str:
-        """'0..19', or the allowed set with its runs shortened: '0, 8, 11, 12, 14..19'."""
+        """'0..19', '0 or 20..5000' (min_nonzero), or the allowed set with its runs shortened:
+        '0, 8, 11, 12, 14..19'."""
+        if self.min_nonzero:
+            return f"0 or {self.min_nonzero}..{self.max}"
         if not self.values:
             return f"{self.min}..{self.max}"
         runs: list[list[int]] = []

@@ -125,7 +125,8 @@ uint8_t cfg_reset(const int32_t *, uint32_t, int32_t *reply) {
 uint8_t tel_rate(const int32_t *args, uint32_t, int32_t *reply) {
   int32_t period = args[PROTO_ARG_TEL_RATE_PERIOD_MS];
   if (config.saving()) return PROTO_ERR_WRONG_STATE;
-  if (uint8_t code = config.set_by_id(PROTO_CFG_TEL_MS, period)) return code;  // 1..19 too
+  if (uint8_t code = config.set_by_id(PROTO_CFG_TEL_MS, period))
+    return code;  // below tel_ms's min_nonzero too
   link_set_tel_period((uint16_t)period);
   reply[PROTO_REPLY_TEL_RATE_PERIOD_MS] = period;
   return 0;

@@ -54,7 +54,10 @@ bool ConfigStore::valid(uint8_t index, int32_t value) {
   if (index == CFG_##name) return ((mask) >> value) & 1;
   PROTO_CFG_VALUES_LIST(CFG_ONE_OF)  // the spec's `values`: within min..max, only these
 #undef CFG_ONE_OF
-  if (index == CFG_TEL_MS) return value == 0 || value >= RIG_TEL_MIN_MS;
+#define CFG_OFF_OR_FROM(id, name, min_nonzero) \
+  if (index == CFG_##name) return value == 0 || value >= (min_nonzero);
+  PROTO_CFG_MIN_NONZERO_LIST(CFG_OFF_OR_FROM)  // the spec's `min_nonzero`: 0 (off) or from there on
+#undef CFG_OFF_OR_FROM
   return true;
 }
 

@@ -15,7 +15,7 @@
 #include "hal.h"
 
 #define LINE_CAP (PROTO_MAX_FRAME_BYTES + 1)
-#define HELD_EVENTS 3
+#define HELD_EVENTS PROTO_HELD_EVENTS  // the spec's constant
 #define HELD_FIELDS 5
 
 namespace {

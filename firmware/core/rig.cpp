@@ -293,7 +293,7 @@ void Rig::poll(uint32_t now_ms, uint32_t now_us) {
   if (valve_open_ && now_ms - fired_ms_ >= (uint32_t)config.get(CFG_VALVE_MS)) close_valve();
   // FIRE ends with the valve pulse, or without a valve when the operator's window has passed.
   if (state_ == PROTO_STATE_FIRE && !valve_open_ &&
-      (valve_pin_ || now_ms - state_since_ms_ >= RIG_MANUAL_FIRE_MS)) {
+      (valve_pin_ || now_ms - state_since_ms_ >= PROTO_MANUAL_FIRE_MS)) {
     bool ready = in_tol_ || !motor_[RIG_MOTOR_A].closed_loop();
     enter(ready ? PROTO_STATE_READY : PROTO_STATE_SPINUP, PROTO_REASON_SHOT_DONE, now_ms);
   }

@@ -30,9 +30,9 @@
 #define RIG_DRIVEN_MARGIN_PPM 50000L  // duty this far above the feed-forward offset must turn the shaft
 #define RIG_STALL_DUTY_PPM 300000L    // "high duty" for the STALL check (turns a free shaft at > 5 Hz)
 #define RIG_MOVING_MHZ 1000L          // "near zero" for STALL; edges stopping above it: ENCODER
-#define RIG_MANUAL_FIRE_MS 2000UL     // no valve: FIRE state lasts this long for the operator
-#define RIG_TEL_MIN_MS 20             // TEL period floor (0 = off)
-#define RIG_TX_RESERVE 128            // TEL is skipped unless this much TX room stays free after it
+// The manual-valve window (PROTO_MANUAL_FIRE_MS) and tel_ms's floor (PROTO_CFG_TEL_MS_MIN_NONZERO)
+// are the spec's: protocol_gen.h.
+#define RIG_TX_RESERVE 128  // TEL is skipped unless this much TX room stays free after it
 
 // ---- EEPROM layout (bytes): boot counter, then the config image (see config_store.h)
 #define RIG_EE_BOOT_COUNT 0  // uint16 little-endian + its complement

@@ -47,8 +47,8 @@ def checked_value(key, text):
     except ValueError:
         raise BadInput(f"{key.name}: {text!r} is not an integer ({key.unit}, {key.describe_values()})") from None
     if not key.allows(value):
-        which = "one of" if key.values else "within"
-        raise BadInput(f"{key.name} must be {which} {key.describe_range()}, got {value}")
+        which = "one of " if key.values else "" if key.min_nonzero else "within "
+        raise BadInput(f"{key.name} must be {which}{key.describe_range()}, got {value}")
     return value
 
 

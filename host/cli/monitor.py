@@ -13,6 +13,9 @@ from spinrig.host.base.units import mhz_to_hz, ms_to_s
 from spinrig.host.cli.main import json_option, pass_options
 from spinrig.host.cli.params import OutputFile, Seconds
 from spinrig.host.cli.view import live_view, view_option
+from spinrig.protocol import CONFIG
+
+TEL_MS = CONFIG["tel_ms"]  # --rate takes its non-zero periods (0 = off is not a rate)
 
 CSV_COLUMNS = ("t_s", "state", "target_hz", "meas_a_hz", "meas_b_hz", "duty_a_pm", "duty_b_pm", "flags", "faults")
 
@@ -68,7 +71,11 @@ def event_text(message):
     metavar="FILE",
     help="Also log every telemetry record to FILE (CSV).",
 )
-@click.option("--rate", type=Seconds(0.02, 5), help="Ask for telemetry every S seconds (restored on exit).")
+@click.option(
+    "--rate",
+    type=Seconds(ms_to_s(TEL_MS.min_nonzero), ms_to_s(TEL_MS.max)),
+    help="Ask for telemetry every S seconds (restored on exit).",
+)
 @click.option(
     "--duration", type=Seconds(0, 7 * 86400), default=0.0, help="Stop after S seconds (default: until Ctrl-C)."
 )

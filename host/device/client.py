@@ -496,8 +496,13 @@ class Client:
         return self._at_rest("CFG_RESET")["count"]
 
     def tel_rate(self, period_s: float) -> float:
-        """Telemetry period in s (0 = off); returns the period in force."""
-        return ms_to_s(self.request("TEL_RATE", period_ms=s_to_ms(period_s))["period_ms"])
+        """Telemetry period in s (0 = off); returns the period in force.
+
+        The period takes the values of config key tel_ms (it sets that key): ProtocolError otherwise."""
+        period_ms, key = s_to_ms(period_s), P.CONFIG["tel_ms"]
+        if not key.allows(period_ms):
+            raise P.ProtocolError(f"TEL_RATE: period_ms={period_ms} is not allowed: tel_ms is {key.describe_range()}")
+        return ms_to_s(self.request("TEL_RATE", period_ms=period_ms)["period_ms"])
 
     def counters(self) -> dict[str, int]:
         """The device's link and loop health counters."""

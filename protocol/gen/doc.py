@@ -141,7 +141,16 @@ def values(spec: Spec) -> dict[str, str]:
         "config": _table(
             ["id", "key", "unit", "min", "max", "only", "default", "meaning"],
             [
-                [k.id, f"`{k.name}`", k.unit, k.min, k.max, k.values and k.describe_values() or "", k.default, k.doc]
+                [
+                    k.id,
+                    f"`{k.name}`",
+                    k.unit,
+                    k.min,
+                    k.max,
+                    (k.values or k.min_nonzero) and k.describe_values() or "",
+                    k.default,
+                    k.doc,
+                ]
                 for k in spec.config
             ],
         ),
@@ -150,6 +159,11 @@ def values(spec: Spec) -> dict[str, str]:
             [[what, n] for what, n in sorted(spec.worst_case_frames(), key=lambda w: -w[1])[:5]],
         ),
         "canonical": spec.canonical(),
+        "constants": _table(
+            ["constant", "value", "unit", "meaning"], [[f"`{c.name}`", c.value, c.unit, c.doc] for c in spec.constants]
+        ),
+        **{f"const_{c.name}": str(c.value) for c in spec.constants},
+        **{f"cfg_{k.name}_rule": k.describe_values() for k in spec.config},
         "canonical_first_crc": f"0x{first_line_crc:04X}",
     }
 

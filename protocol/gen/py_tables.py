@@ -39,6 +39,13 @@ def render(spec: Spec) -> str:
         f"CONFIG_VERSION = {spec.config_version}",
         "",
     ]
+    lines += [f"{c.name.upper()} = {c.value}  # {c.unit}: {c.doc}" for c in spec.constants]
+    lines += [""] if spec.constants else []
+    lines += _table(
+        "CONSTANTS",
+        "(name, value, unit, doc) in spec order",
+        [f"({c.name!r}, {c.value}, {c.unit!r}, {c.doc!r})" for c in spec.constants],
+    )
     for table, entries in spec.enums.items():
         lines += _table(table.upper(), "(name, value, doc)", [f"({e.name!r}, {e.value}, {e.doc!r})" for e in entries])
     for table, entries in spec.bits.items():
@@ -57,9 +64,10 @@ def render(spec: Spec) -> str:
     )
     lines += _table(
         "CONFIG",
-        "(id, name, unit, min, max, default, doc, values: the only ones allowed, () = all)",
+        "(id, name, unit, min, max, default, doc, values: the only ones allowed, () = all,"
+        " min_nonzero: > 0 = besides 0 only min_nonzero..max)",
         [
-            f"({k.id}, {k.name!r}, {k.unit!r}, {k.min}, {k.max}, {k.default}, {k.doc!r}, {k.values!r})"
+            f"({k.id}, {k.name!r}, {k.unit!r}, {k.min}, {k.max}, {k.default}, {k.doc!r}, {k.values!r}, {k.min_nonzero})"
             for k in spec.config
         ],
     )

@@ -46,6 +46,16 @@ class EventSpec:
     record: str | None
 
 
+@dataclass(frozen=True)
+class Constant:
+    """A documented device behaviour fixed by the spec (a timing), e.g. the manual-valve window."""
+
+    name: str
+    value: int
+    unit: str
+    doc: str
+
+
 @dataclass
 class Spec:
     """The resolved spec: every table in spec order, ranges resolved from kinds."""
@@ -67,6 +77,7 @@ class Spec:
     events: tuple[EventSpec, ...] = ()
     config: tuple[ConfigKey, ...] = ()
     config_version: int = 0
+    constants: tuple[Constant, ...] = ()
 
     @property
     def name_max(self) -> int:
@@ -79,6 +90,7 @@ class Spec:
             f"frame {self.baud} {self.framing} {self.max_frame_bytes} {self.max_fields} "
             f"{self.seq_max} {self.estop_byte} {self.crc['name']}",
         ]
+        lines += [f"constant {c.name} {c.value} {c.unit}".rstrip() for c in self.constants]
         for table, entries in self.enums.items():
             lines += [f"enum {table} {e.value} {e.name}" for e in sorted(entries, key=lambda e: e.value)]
         for table, entries in self.bits.items():
@@ -95,6 +107,8 @@ class Spec:
             lines.append(f"config {k.id} {k.name} {k.min} {k.max} {k.unit}".rstrip())
             if k.values:
                 lines.append(f"config_values {k.id} " + " ".join(map(str, k.values)))
+            if k.min_nonzero:
+                lines.append(f"config_min_nonzero {k.id} {k.min_nonzero}")
         lines.append(f"config_version {self.config_version}")
         return "\n".join(lines) + "\n"
 
@@ -233,6 +247,7 @@ def _resolve(raw: dict, problem) -> Spec | None:
         spec.bits[table] = _entries(raw, table, "bit", 0, 30, problem)  # masks stay positive int32
     spec.errors = _entries(raw, "errors", "code", 1, 255, problem)
     spec.config, spec.config_version = _config(raw, problem)
+    spec.constants = _constants(raw, problem)
 
     def fields(rows, where):
         if not isinstance(rows, list):
@@ -292,6 +307,23 @@ def _since(spec: Spec, row: dict, where: str, problem) -> int:
     return since
 
 
+def _constants(raw: dict, problem) -> tuple[Constant, ...]:
+    table = raw.get("constants", {})
+    if not isinstance(table, dict):
+        problem("constants", "must be a table of {value, unit, doc}")
+        return ()
+    out = []
+    for name, row in table.items():
+        where = f"constants.{name}"
+        if not FIELD_NAME.match(name):
+            problem(where, "name must match [a-z][a-z0-9_]*")
+        if _keys(row, where, {"value", "unit", "doc"}, set(), problem):
+            out.append(
+                Constant(name, _int(row["value"], f"{where}.value", problem, 0), str(row["unit"]), str(row["doc"]))
+            )
+    return tuple(out)
+
+
 def _config(raw: dict, problem) -> tuple[tuple[ConfigKey, ...], int]:
     meta = raw.get("config_meta", {})
     version = 0
@@ -300,7 +332,9 @@ def _config(raw: dict, problem) -> tuple[tuple[ConfigKey, ...], int]:
     keys = []
     for i, row in enumerate(raw.get("config", [])):
         where = f"config[{i}]"
-        if not _keys(row, where, {"id", "name", "unit", "min", "max", "default", "doc"}, {"values"}, problem):
+        if not _keys(
+            row, where, {"id", "name", "unit", "min", "max", "default", "doc"}, {"values", "min_nonzero"}, problem
+        ):
             continue
         where = f"config.{row['name']}"
         if not FIELD_NAME.match(str(row["name"])):
@@ -314,7 +348,10 @@ def _config(raw: dict, problem) -> tuple[tuple[ConfigKey, ...], int]:
             _int(row["default"], f"{where}.default", problem),
             str(row["doc"]),
             _values(row.get("values", []), f"{where}.values", problem),
+            _int(row.get("min_nonzero", 0), f"{where}.min_nonzero", problem, 0),
         )
+        if key.min_nonzero and not (key.min == 0 and 0 < key.min_nonzero <= key.max and not key.values):
+            problem(f"{where}.min_nonzero", "needs min 0, at most max, and no `values`")
         if key.min > key.max:
             problem(where, f"min {key.min} > max {key.max}")
         elif not key.allows(key.default):

@@ -7,7 +7,7 @@ import time
 import warnings
 
 import pytest
-from client_support import ScriptedDevice, wait_until
+from client_support import IDLE, ScriptedDevice, wait_until
 
 import spinrig.host.device.client as C
 import spinrig.protocol as P
@@ -73,6 +73,36 @@ def test_nak_bad_crc_is_resent_then_acked(device, open_client):
     client = open_client(device, timeout=0.3)
     assert client.stop() == "IDLE"
     assert len(device.received("STOP")) == 2 and len({raw for _, raw, _ in device.frames}) == 1
+
+
+def test_a_nak_without_request_is_resent_and_a_late_second_ack_is_dropped_and_counted(device, open_client):
+    """As PROTOCOL.md's example: `$N,NAK,?,3` (the line's request could not be read), the client
+    resends, the ACK comes, and a second ACK for N arrives after the client has moved on."""
+    tries = []
+
+    def bad_frame_then_ack(m):
+        tries.append(m)
+        if len(tries) == 1:
+            return P.nak(None, m.seq, "BAD_FRAME")
+        late = P.ack("STOP", m.seq, state=IDLE)
+        threading.Timer(0.1, device.send, (late,)).start()  # the answer to the first copy, late
+        return P.ack("STOP", m.seq, state=IDLE)
+
+    device.handlers["STOP"] = bad_frame_then_ack
+    client = open_client(device, timeout=0.5)
+    assert P.encode(P.nak(None, 9, "BAD_FRAME")).startswith(b"$9,NAK,?,3*")
+    assert client.stop() == "IDLE"
+    assert len(tries) == 2 and tries[0].seq == tries[1].seq and tries[0] == tries[1]
+    assert wait_until(lambda: client.stale_replies == 1)
+    assert client.request("PING")["uptime_ms"] == 12345  # the late ACK was not taken for anything
+    assert client.stale_replies == 1
+
+
+def test_tel_rate_below_the_floor_is_refused_before_anything_is_sent(device, open_client):
+    client = open_client(device)
+    with pytest.raises(P.ProtocolError, match=r"period_ms=5 is not allowed: tel_ms is 0 or 20..5000 ms"):
+        client.tel_rate(0.005)
+    assert device.received("TEL_RATE") == []
 
 
 def test_events_reach_subscribers_queues_and_the_latest_slot(device, open_client):

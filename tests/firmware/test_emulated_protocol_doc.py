@@ -12,7 +12,7 @@ from spinrig.host.device.tap import PortTap
 
 pytestmark = pytest.mark.emulator
 
-MANUAL_VALVE_WINDOW_S = 2.0  # PROTOCOL.md, "Values a client meets"
+MANUAL_VALVE_WINDOW_S = P.MANUAL_FIRE_MS / 1000  # the spec's constant (PROTOCOL.md, "Values a client meets")
 
 
 def frame(seq: int, name: str, *values: int) -> bytes:
@@ -56,6 +56,18 @@ def test_valve_pin_takes_exactly_the_values_of_the_spec(rig):
     assert {pin for pin, answer in answers.items() if answer == "ACK"} == set(key.values)
     assert {answers[pin] for pin in range(20) if pin not in key.values} == {"OUT_OF_RANGE"}
     assert answers[1] == answers[9] == answers[13] == "OUT_OF_RANGE"
+
+
+def test_tel_ms_and_tel_rate_take_0_or_the_floor_up_as_the_spec_says(rig):
+    key = P.config_key("tel_ms")
+    tries = (0, 1, 5, key.min_nonzero - 1, key.min_nonzero, key.max, key.max + 1)
+    with rig.raw_port() as port:
+        by_cfg_set = {v: code(exchange(port, frame(60 + i, "CFG_SET", key.id, v), 60 + i)) for i, v in enumerate(tries)}
+        by_tel_rate = {v: code(exchange(port, frame(80 + i, "TEL_RATE", v), 80 + i)) for i, v in enumerate(tries)}
+        exchange(port, frame(99, "CFG_SET", key.id, key.default), 99)
+    expected = {v: "ACK" if key.allows(v) else "OUT_OF_RANGE" for v in tries}
+    assert by_cfg_set == by_tel_rate == expected
+    assert [v for v, answer in expected.items() if answer == "ACK"] == [0, 20, 5000]
 
 
 def test_caps_and_flags_follow_a_config_change_at_once(rig):

@@ -248,6 +248,23 @@ def test_a_config_value_outside_the_spec_set_is_refused_before_the_rig_is_asked(
     assert peer.received("CFG_SET") == []
 
 
+@pytest.mark.parametrize("value", ["5", "19"])
+def test_a_telemetry_period_below_the_floor_is_refused_before_the_rig_is_asked(rig, scripted, value):
+    peer = scripted()
+    result = rig("--port", peer.path, "config", "set", "tel_ms", value)
+    assert result.exit_code == errors.USAGE
+    assert one_line(result.stderr).endswith(f"tel_ms must be 0 or 20..5000 ms, got {value}")
+    assert peer.received("CFG_SET") == []
+
+
+def test_monitor_rate_takes_the_telemetry_periods_of_the_spec(rig, scripted):
+    peer = scripted()
+    result = rig("--port", peer.path, "monitor", "--rate", "5ms")
+    assert result.exit_code == errors.USAGE
+    assert "5ms is out of range: give 0.02 to 5 s" in one_line(result.stderr)
+    assert peer.received("TEL_RATE") == []
+
+
 def test_a_config_value_the_firmware_refuses_is_explained_by_its_doc(rig, scripted):
     from spinrig import protocol
 

@@ -111,6 +111,12 @@ def test_generation_writes_every_output_and_is_deterministic(tmp_path):
             [("values = [0, 8,", "values = [1, 8,")],
             "default 0 is outside 1, 8, 11",
         ),
+        ([("min_nonzero = 20", "min_nonzero = 6000")], "config.tel_ms.min_nonzero: needs min 0, at most max"),
+        (
+            [("min_nonzero = 20\ndefault = 100", "min_nonzero = 200\ndefault = 100")],
+            "default 100 is outside 0 or 200..5000",
+        ),
+        ([("manual_fire_ms = { value = 2000,", "manual_fire_ms = { value = -1,")], "constants.manual_fire_ms.value"),
     ],
 )
 def test_spec_problems_are_reported_by_name(tmp_path, edits, expected):
@@ -314,6 +320,7 @@ def _canonical_from_the_tables() -> str:
     lines = [
         f"protocol spinrig {P.PROTOCOL_VERSION[0]}.{P.PROTOCOL_VERSION[1]}",
         f"frame {P.BAUD} 8N1 {P.MAX_FRAME_BYTES} {P.MAX_FIELDS} {P.SEQ_MAX} {P.ESTOP_BYTE} CRC-16/CCITT-FALSE",
+        *(f"constant {name} {value} {unit}".rstrip() for name, value, unit, _ in _tables.CONSTANTS),
     ]
     for table in ("states", "reasons", "config_status"):
         lines += [f"enum {table} {e.value} {e.name}" for e in sorted(P.ENUMS[table].entries, key=lambda e: e.value)]
@@ -331,6 +338,8 @@ def _canonical_from_the_tables() -> str:
         lines.append(f"config {key.id} {key.name} {key.min} {key.max} {key.unit}".rstrip())
         if key.values:
             lines.append(f"config_values {key.id} " + " ".join(map(str, key.values)))
+        if key.min_nonzero:
+            lines.append(f"config_min_nonzero {key.id} {key.min_nonzero}")
     lines.append(f"config_version {_tables.CONFIG_VERSION}")
     return "".join(line + "\n" for line in lines)
 
@@ -345,3 +354,12 @@ def test_the_schema_hash_is_recomputed_from_the_rule_and_the_text_in_protocol_md
     assert f"of the whole text below, 0x{P.SCHEMA_HASH:04X}" in section
     first = rebuilt.splitlines(keepends=True)[0]
     assert f"first line alone with its LF is\n0x{P.crc16(first.encode()):04X}" in section.replace(" 0x", "\n0x")
+
+
+def test_tel_ms_allows_0_or_its_min_nonzero_up_and_the_header_checks_the_same():
+    tel = P.CONFIG["tel_ms"]
+    assert tel.min_nonzero == 20 and tel.describe_values() == "0 or 20..5000"
+    assert [v for v in (0, 1, 5, 19, 20, 5000, 5001) if tel.allows(v)] == [0, 20, 5000]
+    header = HEADER.read_text()
+    assert "#define PROTO_CFG_TEL_MS_MIN_NONZERO" in header and "X(23, TEL_MS, 20L)" in header
+    assert "#define PROTO_MANUAL_FIRE_MS" in header and _tables.MANUAL_FIRE_MS == 2000

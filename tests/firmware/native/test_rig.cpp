@@ -212,7 +212,7 @@ TEST(fire_without_a_valve_tells_the_operator_to_open_it) {
   CHECK(fire.name == "ACK" && fire.fields[1] == 0);
   CHECK_EQ(rig.last_event("SHOT").fields[4], 0);
   CHECK(!board.valve_open);
-  CHECK(!rig.run_until_state(PROTO_STATE_READY, RIG_MANUAL_FIRE_MS - 20));
+  CHECK(!rig.run_until_state(PROTO_STATE_READY, PROTO_MANUAL_FIRE_MS - 20));
   CHECK(rig.run_until_state(PROTO_STATE_READY, 40));
 }
 

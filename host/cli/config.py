@@ -148,6 +148,10 @@ def config_get(options, key):
 save_option = click.option("--save", is_flag=True, help="Also write the config to EEPROM (as `rig config save`).")
 
 
+def _waiting():
+    click.echo("waiting for the motors to stop…", err=True)
+
+
 def _save(rig, save):
     return rig.config_save() if save else None
 
@@ -159,7 +163,10 @@ def _save(rig, save):
 @json_option
 @pass_options
 def config_set(options, key, value, save):
-    """Set KEY to VALUE in the running config (motors must be stopped); --save keeps it.
+    """Set KEY to VALUE in the running config; --save keeps it.
+
+    The rig takes a change only at rest: right after a stop it waits until the motors have
+    ramped down (up to the slew limit's time, saying so on stderr).
 
     \b
     Examples:
@@ -173,7 +180,7 @@ def config_set(options, key, value, save):
     with options.connect() as rig:
         before = rig.config_get(key.name)
         try:
-            stored = rig.config_set(key.name, value)
+            stored = rig.config_set(key.name, value, on_wait=_waiting)
         except NakError as exc:
             if exc.name not in ("OUT_OF_RANGE", "BAD_ARGUMENT"):
                 raise
@@ -213,7 +220,9 @@ def config_save(options):
 @json_option
 @pass_options
 def config_reset(options, save):
-    """Load the defaults into the running config (motors must be stopped); --save keeps them.
+    """Load the defaults into the running config; --save keeps them.
+
+    As `set`, it waits for the motors to stop first (saying so on stderr).
 
     \b
     Examples:
@@ -221,7 +230,7 @@ def config_reset(options, save):
       rig config reset --save
     """
     with options.connect() as rig:
-        count = rig.config_reset()
+        count = rig.config_reset(on_wait=_waiting)
         _save(rig, save)
     if options.json:
         emit_json({"reset": count, "saved": save})

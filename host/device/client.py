@@ -22,6 +22,7 @@ import random
 import threading
 import time
 import warnings
+from collections.abc import Callable
 
 from spinrig import protocol as P
 from spinrig.host.base.errors import (
@@ -447,12 +448,13 @@ class Client:
         """A config value in the key's unit (see P.config_key(key).unit)."""
         return self.request("CFG_GET", key=P.config_key(key).id)["value"]
 
-    def config_set(self, key: str | int, value: int) -> int:
+    def config_set(self, key: str | int, value: int, on_wait: Callable[[], None] | None = None) -> int:
         """Set a config value in RAM (checked against the key's range first); returns the stored value.
 
-        Right after a STOP the motors are still ramping down: waits until the rig is at rest.
+        Right after a STOP the motors are still ramping down: waits until the rig is at rest,
+        calling on_wait() once first when it has to.
         """
-        return self._at_rest("CFG_SET", key=P.config_key(key).id, value=value)["value"]
+        return self._at_rest("CFG_SET", on_wait, key=P.config_key(key).id, value=value)["value"]
 
     def wait_at_rest(self, timeout: float = AT_REST_TIMEOUT_S) -> bool:
         """True once STATUS shows flag MOVING clear; False at once while motion is commanded, or at timeout."""
@@ -465,12 +467,18 @@ class Client:
                 return False
             time.sleep(AT_REST_POLL_S)
 
-    def _at_rest(self, name: str, **args: int) -> P.Message:
-        """A request the device takes only at rest (CFG_SET, CFG_RESET): on WRONG_STATE, wait for it, once."""
+    def _at_rest(self, name: str, on_wait: Callable[[], None] | None, **args: int) -> P.Message:
+        """A request the device takes only at rest (CFG_SET, CFG_RESET): on WRONG_STATE, wait for it
+        (on_wait() first, if the motors are still moving), once."""
         try:
             return self.request(name, **args)
         except NakError as exc:
-            if exc.name != "WRONG_STATE" or not self.wait_at_rest():
+            if exc.name != "WRONG_STATE":
+                raise
+            status = self.status()
+            if on_wait is not None and "MOVING" in status.flags and status.state not in COMMANDED_STATES:
+                on_wait()
+            if not self.wait_at_rest():
                 raise
         return self.request(name, **args)
 
@@ -491,9 +499,9 @@ class Client:
         """
         return self.request("CFG_SAVE", timeout=max(self.timeout, SAVE_TIMEOUT_S))["bytes"]
 
-    def config_reset(self) -> int:
-        """Load the defaults into RAM; returns how many keys were reset."""
-        return self._at_rest("CFG_RESET")["count"]
+    def config_reset(self, on_wait: Callable[[], None] | None = None) -> int:
+        """Load the defaults into RAM; returns how many keys were reset (waits as config_set)."""
+        return self._at_rest("CFG_RESET", on_wait)["count"]
 
     def tel_rate(self, period_s: float) -> float:
         """Telemetry period in s (0 = off); returns the period in force.

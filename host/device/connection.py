@@ -304,8 +304,8 @@ class RigConnection:
     def config_get(self, key):
         return self._client.config_get(key)
 
-    def config_set(self, key, value):
-        return self._client.config_set(key, value)
+    def config_set(self, key, value, on_wait=None):
+        return self._client.config_set(key, value, on_wait)
 
     def config_list(self):
         return self._client.config_list()
@@ -313,5 +313,5 @@ class RigConnection:
     def config_save(self):
         return self._client.config_save()
 
-    def config_reset(self):
-        return self._client.config_reset()
+    def config_reset(self, on_wait=None):
+        return self._client.config_reset(on_wait)

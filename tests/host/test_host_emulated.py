@@ -11,6 +11,7 @@ import pytest
 from host_support import PtyRig, held_spin, motor_duties, rig_command, rig_environment, spawn_rig
 
 import spinrig.host.cli.exitcodes as errors
+from spinrig import protocol as P
 from spinrig import sim
 
 pytestmark = pytest.mark.emulator
@@ -263,14 +264,17 @@ def test_config_set_then_save_persists_across_an_emulator_restart(rig, emulated_
 
 def test_config_set_right_after_rig_stop_waits_for_the_motors_to_stop(rig, emulated_rig):
     emu = emulated_rig()
-    assert rig("--port", emu.port, "config", "set", "slew_pm_s", "500").exit_code == 0  # a ramp-down of ~1 s
-    assert rig("--port", emu.port, "--json", "spin", "10", "--until-ready", "--hold", "0.5").exit_code == 0
-    assert rig("--port", emu.port, "stop").exit_code == 0
-    assert any(abs(d) > 0.05 for d in motor_duties(emu)), "the motors should still be ramping down"
-    result = rig("--port", emu.port, "config", "set", "kp", "90")
-    assert result.exit_code == 0, result.output
-    assert result.stdout.startswith("kp = 90 ")
-    assert motor_duties(emu) == (0, 0)
+    at_rest = rig("--port", emu.port, "config", "set", "slew_pm_s", "500")  # a ramp-down of ~1 s
+    assert at_rest.exit_code == 0 and "waiting" not in at_rest.stderr, "at rest: nothing to wait for"
+    for command in (["config", "set", "kp", "90"], ["config", "reset"]):
+        assert rig("--port", emu.port, "--json", "spin", "10", "--until-ready", "--hold", "0.5").exit_code == 0
+        assert rig("--port", emu.port, "stop").exit_code == 0
+        assert any(abs(d) > 0.05 for d in motor_duties(emu)), "the motors should still be ramping down"
+        result = rig("--port", emu.port, *command)
+        assert result.exit_code == 0, result.output
+        assert result.stderr.splitlines() == ["waiting for the motors to stop…"]
+        assert result.stdout.startswith("kp = 90 " if command[1] == "set" else f"{len(P.CONFIG)} keys back")
+        assert motor_duties(emu) == (0, 0)
 
 
 def test_emu_url_keeps_its_eeprom_in_the_user_cache(rig, cache_dir):

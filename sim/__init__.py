@@ -22,7 +22,7 @@ _EXPORTS = {
     "uncertainty": "uncertainty",
     "Uncertainty": "uncertainty",
     "aim": "aim",
-    "Unreachable": "aim",
+    "OutOfReach": "aim",
     "fit_parameters": "fitting",
     "FitError": "fitting",
     "FitResult": "fitting",
@@ -44,7 +44,7 @@ def __getattr__(name):
         home = _EXPORTS[name]
         module = importlib.import_module(f"spinrig.sim.{home}")
         # bind all of that module's exports at once: importing spinrig.sim.aim sets sim.aim to the
-        # module, which would otherwise hide the function aim() after a first sim.Unreachable
+        # module, which would otherwise hide the function aim() after a first sim.OutOfReach
         globals().update({export: getattr(module, export) for export, where in _EXPORTS.items() if where == home})
         return globals()[name]
     try:

@@ -10,7 +10,7 @@ TOLERANCE_HZ = 1e-9
 MISS_M = 1e-4  # a bisected spin farther than this from the target sat on a jump
 
 
-class Unreachable(ValueError):
+class OutOfReach(ValueError):
     """No spin in range lands at the distance; the message gives the reachable range(s)."""
 
     def __init__(self, distance_m, ranges):
@@ -49,7 +49,7 @@ def aim(distance_m, *, limit_hz=None, **options):
         if abs(off(spin)) < MISS_M and all(abs(spin - other) > 1e-6 for other in found):
             found.append(spin)
     if not found:
-        raise Unreachable(target, _ranges(miss + target))
+        raise OutOfReach(target, _ranges(miss + target))
     return sorted(found)
 
 

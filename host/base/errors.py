@@ -3,7 +3,7 @@
 The exit code each class means is not here: host/cli/exitcodes.py maps classes to codes in one table.
 
     RigError
-    ├── BadInput           a value, name or file the user gave is wrong
+    ├── BadInput           a value, name or file the user gave is wrong (a typed entry: EntryError)
     ├── NotReadyInTime     the rig did not reach READY within the timeout
     ├── NotMeasured        a good video in which nothing could be measured (no ball)
     ├── Unreachable        no port, no HELLO, the link was lost

@@ -30,6 +30,7 @@ from spinrig.host.base.errors import (
 )
 from spinrig.host.base.text import shown
 from spinrig.host.cli.output import end_live_lines
+from spinrig.protocol import ProtocolError
 
 # The documented exit codes (README, `rig --help`).
 OK = 0
@@ -50,6 +51,7 @@ EXIT_CODES_HELP = (
 # first). A NAK's code depends on which error the device named: NAK_EXIT_CODES.
 EXIT_CODES = (
     (BadInput, USAGE),
+    (ProtocolError, USAGE),  # a request the spec does not allow, refused before it was sent
     (ShotLogError, USAGE),
     (NotReadyInTime, NOT_READY),
     (NotMeasured, NOT_READY),  # `rig measure video`: the file is fine, the measurement failed
@@ -137,7 +139,7 @@ def _rig_error_line(exc):
 
 def describe(exc):
     """(one-line message, exit code) for any exception that reaches the command line."""
-    if isinstance(exc, RigError):
+    if isinstance(exc, (RigError, ProtocolError)):
         return _rig_error_line(exc), exit_code(exc)
     if isinstance(exc, click.exceptions.UsageError):
         return _usage_line(exc), exc.exit_code

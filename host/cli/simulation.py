@@ -423,7 +423,7 @@ def aim(options, distance, sim_options):
     with simulation_errors():
         try:
             spins = sim.aim(distance, limit_hz=SPIN_LIMIT_HZ, **sim_options.kwargs())
-        except sim.Unreachable as exc:
+        except sim.OutOfReach as exc:
             raise click.BadParameter(f"{exc} ({sim_options.heading()})", param_hint="'DISTANCE_M'") from None
     if options.json:
         click.echo(

@@ -34,6 +34,7 @@ from __future__ import annotations
 import math
 import re
 
+from spinrig.host.base.errors import BadInput
 from spinrig.host.device.replies import SPIN_LIMIT_HZ
 
 DEFAULT_FPS = 240.0
@@ -43,8 +44,9 @@ SPIN_RANGE_TEXT = f"spin must be between {-SPIN_LIMIT_HZ:g} and {SPIN_LIMIT_HZ:g
 PER_FRACTIONS = {"rev": 1, "quarter": 4, "half": 2}
 
 
-class EntryError(ValueError):
-    """A refused entry; the message says why and what to type instead."""
+class EntryError(BadInput, ValueError):
+    """A refused entry (exit 2 where it reaches the command line); the message says why and what
+    to type instead."""
 
 
 def spin_from_frames(frames: float, fps: float = DEFAULT_FPS, per: str = "rev") -> float:

@@ -347,3 +347,41 @@ def test_stop_and_clear_report_what_the_device_said(rig, scripted):
     assert stopped.exit_code == 0 and stopped.stdout == "motors stopped: IDLE\n"
     cleared = rig("--port", peer.path, "clear")
     assert cleared.exit_code == 0 and cleared.stdout == "cleared the emergency stop; the rig is IDLE\n"
+
+
+def test_a_request_the_spec_refuses_on_the_host_is_bad_input_with_its_message(scripted, capsys):
+    """ProtocolError (the client's check of a request's arguments) exits 2 with its own line."""
+    import serial
+
+    from spinrig.host.device.client import Client
+
+    peer = scripted()
+    port = serial.Serial(peer.path, baudrate=P.BAUD, timeout=0.05)
+    client = Client(port)
+    try:
+        with pytest.raises(P.ProtocolError) as refused:
+            client.tel_rate(0.005)
+    finally:
+        client.close()
+        port.close()
+    assert errors.describe(refused.value) == (str(refused.value), errors.USAGE)
+    assert errors.report(refused.value) == errors.USAGE
+    assert capsys.readouterr().err == "rig: TEL_RATE: period_ms=5 is not allowed: tel_ms is 0 or 20..5000 ms\n"
+
+
+def test_a_refused_measurement_entry_is_bad_input():
+    from spinrig.host.base.errors import BadInput
+    from spinrig.host.experiment.measure import EntryError, parse_distance
+
+    with pytest.raises(EntryError) as refused:
+        parse_distance("three metres")
+    assert isinstance(refused.value, BadInput) and isinstance(refused.value, ValueError)
+    assert errors.describe(refused.value) == (str(refused.value), errors.USAGE)
+
+
+def test_the_simulations_out_of_reach_is_not_the_hosts_unreachable():
+    from spinrig import sim
+    from spinrig.host.base.errors import Unreachable
+
+    assert sim.OutOfReach.__name__ != Unreachable.__name__ and not issubclass(sim.OutOfReach, Unreachable)
+    assert "Unreachable" not in sim.__all__

@@ -93,7 +93,7 @@ def test_negative_spins_parse_wherever_they_stand():
 
 
 def _unreachable_message(distance_m):
-    with pytest.raises(sim.Unreachable) as err:
+    with pytest.raises(sim.OutOfReach) as err:
         sim.aim(distance_m)
     return str(err.value)
 

@@ -87,7 +87,7 @@ def test_aim_returns_every_spin_when_several_land_there():
 
 def test_aim_does_not_take_a_jump_for_a_solution():
     with pytest.raises(
-        sim.Unreachable,
+        sim.OutOfReach,
         match=r"4.500 m is unreachable; reachable ranges are 3\.\d+\.\.3\.262, "
         r"5\.609\.\.6\.\d+ m",
     ):
@@ -95,7 +95,7 @@ def test_aim_does_not_take_a_jump_for_a_solution():
 
 
 def test_unreachable_distance_gives_the_reachable_range():
-    with pytest.raises(sim.Unreachable) as err:
+    with pytest.raises(sim.OutOfReach) as err:
         sim.aim(2.0)
     batch = sim.predict_many(np.linspace(-16, 16, 321))
     assert str(err.value) == (
@@ -106,7 +106,7 @@ def test_unreachable_distance_gives_the_reachable_range():
 def test_the_functions_stay_reachable_after_their_error_and_result_classes():
     """sim.aim / sim.uncertainty share their module's name; a fresh process shows the import order is harmless."""
     code = (
-        "from spinrig import sim; sim.Unreachable; sim.Uncertainty; "
+        "from spinrig import sim; sim.OutOfReach; sim.Uncertainty; "
         "print(sim.aim(3.3) == sorted(sim.aim(3.3)), sim.uncertainty(0).method)"
     )
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60)

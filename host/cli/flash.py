@@ -14,9 +14,12 @@ from spinrig.host.base.errors import BadInput, Unreachable
 from spinrig.host.cli.main import json_option, pass_options
 from spinrig.host.cli.output import emit_json
 from spinrig.host.cli.params import PORT, FiniteRange
+from spinrig.protocol import CONFIG
 
 UPLOAD_ENV = "uno"
 FAILURE_TAIL_LINES = 3
+
+ENC_PPR = CONFIG["enc_ppr"]  # `rig emulator --ppr`: the config key's range and default
 
 
 def find_project(given=None):
@@ -154,8 +157,8 @@ def flash(options, flash_port, project_dir):
 @click.command()
 @click.option(
     "--ppr",
-    type=click.IntRange(0, 64),
-    default=20,
+    type=click.IntRange(ENC_PPR.min, ENC_PPR.max),
+    default=ENC_PPR.default,
     show_default=True,
     help="Encoder pulses per revolution; 0 = no encoders (open loop).",
 )

@@ -110,9 +110,17 @@ class Seconds(click.ParamType):
         return seconds
 
 
+def _motor_duty_max_pm():
+    from spinrig.protocol import REQUESTS
+
+    return next(f.max for f in REQUESTS["MOTOR"].args if f.name == "duty_pm")
+
+
 class DutyList(click.ParamType):
-    """Comma-separated duty levels in permille of full drive, each within (0, 1000], rising
-    (the fit uses the rising steps between levels), each once."""
+    """Comma-separated duty levels in permille of full drive, each within (0, MOTOR's duty_pm
+    maximum], rising (the fit uses the rising steps between levels), each once."""
+
+    duty_max_pm = _motor_duty_max_pm()  # the spec's MOTOR duty_pm range: 1000 permille
 
     name = "PERMILLE,..."
 
@@ -123,8 +131,8 @@ class DutyList(click.ParamType):
             levels = [int(part) for part in str(value).split(",") if part.strip()]
         except ValueError:
             self.fail(f"{value!r}: give integers in permille, e.g. 200,350,500,650", param, ctx)
-        if len(levels) < 2 or any(not 0 < level <= 1000 for level in levels):
-            self.fail(f"{value!r}: give at least two levels between 1 and 1000 permille", param, ctx)
+        if len(levels) < 2 or any(not 0 < level <= self.duty_max_pm for level in levels):
+            self.fail(f"{value!r}: give at least two levels between 1 and {self.duty_max_pm} permille", param, ctx)
         if len(set(levels)) != len(levels):
             self.fail(f"{value!r} lists a level twice: give each level once, e.g. 200,350,500", param, ctx)
         if levels != sorted(levels):

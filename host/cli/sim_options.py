@@ -21,6 +21,13 @@ from spinrig.sim.options import SimOptions
 from spinrig.sim.profiles import DEFAULT_PROFILE, MODELS, ProfileError, check_new_name, list_profiles, load_profile
 
 
+def with_spin_range(documented):
+    """Fills `{limit}` in a command's (or class's) docstring with the rig's spin limit in Hz (the
+    spec's SPIN range); put it right above the function, below @click.command."""
+    documented.__doc__ = documented.__doc__.replace("{limit}", f"{SPIN_LIMIT_HZ:g}")
+    return documented
+
+
 def _number(text):
     value = float(text)
     if not math.isfinite(value):
@@ -55,8 +62,9 @@ class SpinHz(click.ParamType):
         return spin
 
 
+@with_spin_range
 class SpinList(click.ParamType):
-    """Comma-separated spin settings in Hz, each checked like `rig spin HZ` (-16..16)."""
+    """Comma-separated spin settings in Hz, each checked like `rig spin HZ` (-{limit}..{limit})."""
 
     name = "HZ,HZ,..."
 

@@ -12,7 +12,7 @@ from spinrig.host.cli.exitcodes import simulation_errors
 from spinrig.host.cli.main import json_flag, pass_options
 from spinrig.host.cli.output import write_plot
 from spinrig.host.cli.params import SESSION, FiniteRange, OutputFile, SignedArgsCommand, db_option
-from spinrig.host.cli.sim_options import DISTANCE_M, SPIN_HZ, SpinList, model_options
+from spinrig.host.cli.sim_options import DISTANCE_M, SPIN_HZ, SpinList, model_options, with_spin_range
 from spinrig.host.device.replies import SPIN_LIMIT_HZ
 from spinrig.sim.aero import DEFAULT_AERO
 from spinrig.sim.params import sense
@@ -59,8 +59,9 @@ def _spread_text(u):
     help="Also draw the flight into a PNG (or PDF); several spins share one figure.",
 )
 @pass_options
+@with_spin_range
 def predict(options, spins, sim_options, method, samples, seed, plot):
-    """Predict where the ball lands at its second bounce, launched with spin HZ (−16..16, negative = backspin).
+    """Predict where the ball lands at its second bounce, launched with spin HZ (−{limit}..{limit}, negative = backspin).
 
     \b
     Examples:
@@ -406,8 +407,9 @@ def _plot_table(path, start, stop, sim_options, measured, whose, band=None):
 @model_options
 @json_flag("Print one JSON object.")
 @pass_options
+@with_spin_range
 def aim(options, distance, sim_options):
-    """The spins (−16..16 Hz) that land the second bounce DISTANCE_M metres from the launch point.
+    """The spins (−{limit}..{limit} Hz) that land the second bounce DISTANCE_M metres from the launch point.
 
     Every solution is listed when several spins land there; a distance no spin reaches is an
     error that gives the reachable range.

@@ -9,7 +9,7 @@ from spinrig.host.base.errors import BadInput, DeviceFault, NotReadyInTime
 from spinrig.host.cli.main import json_option, pass_options
 from spinrig.host.cli.output import Progress, emit_json, wrap
 from spinrig.host.cli.params import Seconds, SignedArgsCommand
-from spinrig.host.cli.sim_options import SPIN_HZ, model_options
+from spinrig.host.cli.sim_options import SPIN_HZ, model_options, with_spin_range
 from spinrig.host.cli.view import live_view, view_option
 from spinrig.host.device.spinning import OPEN_LOOP_NOTE, latched_problem, mean_spin_hz, spin_up, stopped_by_itself
 
@@ -132,8 +132,9 @@ class SpinRun:
 @view_option
 @json_option
 @pass_options
+@with_spin_range
 def spin(options, hz, sim_options, until_ready, timeout, hold, view_address):
-    """Spin the ball to HZ (-16..16, negative = backspin), wait for READY, fire from the console.
+    """Spin the ball to HZ (-{limit}..{limit}, negative = backspin), wait for READY, fire from the console.
 
     Shows the predicted distance to the second bounce (with its minmax spread) and a picture of
     the flight before spin-up, then live progress, then the measured speeds at READY with the

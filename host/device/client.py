@@ -41,15 +41,18 @@ log = logging.getLogger(__name__)
 
 RETRANSMIT_ERRORS = frozenset({"BAD_CRC", "BAD_FRAME", "FRAME_TOO_LONG"})  # it never arrived intact
 LEASE_FIELD = "lease"  # the token SPIN, MOTOR and PING carry: only the host that commanded motion renews
-DEFAULT_LEASE_MS = 1000
+DEFAULT_LEASE_MS = P.CONFIG["lease_ms"].default
 KEEPALIVE_FRACTION = 0.3  # ping every 30 % of the lease: two pings may be lost in a row
 BOOT_WAIT_S = 2.5  # optiboot runs 0.5-2 s after the DTR reset, then BOOT arrives
 HELLO_RETRY_S = 0.3
 SAVE_TIMEOUT_S = 1.0
 # Config changes need the rig at rest (flag MOVING clear). After a STOP the duties ramp down
-# through the slew limit: at most 1000 permille at the slowest slew_pm_s (100/s), plus a valve
-# pulse already running (valve_ms up to 2000), so this bounds the wait.
-AT_REST_TIMEOUT_S = 12.5
+# through the slew limit: at most full duty (MOTOR's duty_pm maximum) at the slowest slew_pm_s,
+# plus a valve pulse already running (the longest valve_ms), plus a margin: this bounds the wait
+# (12.5 s with the spec's 1000 permille, 100 permille/s and 2000 ms).
+_FULL_DUTY_PM = next(f.max for f in P.REQUESTS["MOTOR"].args if f.name == "duty_pm")
+AT_REST_MARGIN_S = 0.5
+AT_REST_TIMEOUT_S = _FULL_DUTY_PM / P.CONFIG["slew_pm_s"].min + ms_to_s(P.CONFIG["valve_ms"].max) + AT_REST_MARGIN_S
 AT_REST_POLL_S = 0.05
 COMMANDED_STATES = frozenset({"SPINUP", "READY", "ARMED", "FIRE", "MANUAL"})  # waiting would not end it
 

@@ -385,3 +385,27 @@ def test_the_simulations_out_of_reach_is_not_the_hosts_unreachable():
 
     assert sim.OutOfReach.__name__ != Unreachable.__name__ and not issubclass(sim.OutOfReach, Unreachable)
     assert "Unreachable" not in sim.__all__
+
+
+def test_ranges_in_options_and_help_texts_come_from_the_protocol_tables(rig):
+    from spinrig.host.cli.flash import emulator
+    from spinrig.host.cli.params import DutyList
+    from spinrig.host.device import client
+    from spinrig.host.device.replies import SPIN_LIMIT_HZ
+
+    ppr = next(p for p in emulator.params if p.name == "ppr")
+    enc_ppr = P.CONFIG["enc_ppr"]
+    assert (ppr.type.min, ppr.type.max, ppr.default) == (enc_ppr.min, enc_ppr.max, enc_ppr.default)
+    duty = next(f for f in P.REQUESTS["MOTOR"].args if f.name == "duty_pm")
+    assert DutyList.duty_max_pm == duty.max
+    assert client.DEFAULT_LEASE_MS == P.CONFIG["lease_ms"].default
+    slowest_ramp_s = duty.max / P.CONFIG["slew_pm_s"].min
+    assert client.AT_REST_TIMEOUT_S == slowest_ramp_s + P.CONFIG["valve_ms"].max / 1000 + client.AT_REST_MARGIN_S
+    limit = f"{SPIN_LIMIT_HZ:g}"
+    for command, text in (
+        ("spin", f"-{limit}..{limit}"),
+        ("predict", f"−{limit}..{limit}"),
+        ("aim", f"−{limit}..{limit}"),
+    ):
+        shown = rig(command, "--help").stdout
+        assert text in " ".join(shown.split()) and "{limit}" not in shown

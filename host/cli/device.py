@@ -177,12 +177,32 @@ def _emergency(options):
         else:
             click.echo(f"emergency stop sent by pid {holder}, which holds {url}: `rig clear` releases it")
         return
-    with options.connect(estop_first=True) as rig:
-        state = _emergency_stop(rig)
+    from spinrig.host.device.connection import PortInUse, send_estop_unlocked
+
+    try:
+        with options.connect(estop_first=True) as rig:
+            state = _emergency_stop(rig)
+    except PortInUse as exc:
+        if not shareable(url):
+            raise
+        _estop_past_the_lock(url, options, exc, send_estop_unlocked)
     if options.json:
         emit_json({"state": state, "sent_by_pid": None, "relay_ms": None})
     else:
         click.echo("emergency stop latched: motors off; `rig clear` releases it")
+
+
+def _estop_past_the_lock(url, options, in_use, send_estop_unlocked):
+    """The port is held by a process that did not answer the E-stop request (hung, or not a
+    `rig`): the byte goes out past its advisory lock, unconfirmed (exit 4 says so)."""
+    from spinrig.host.base.errors import Unreachable
+
+    send_estop_unlocked(url, options.baud)
+    by = f"pid {', '.join(map(str, in_use.pids))}" if in_use.pids else "another program"
+    raise Unreachable(
+        f"sent the emergency stop byte on {url} past the lock of {by}, which did not answer: the latch "
+        "cannot be confirmed; check that the motors stopped, else switch off the motor supply"
+    )
 
 
 def _emergency_stop(rig):

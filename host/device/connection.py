@@ -29,27 +29,58 @@ from spinrig.host.device.tap import PortTap, stderr_frame_printer
 HELLO_TIMEOUT_S = 6.0  # the Uno's bootloader runs 0.5-2 s after the port opens
 
 
-def open_serial(url, baud):
+class PortInUse(errors.Unreachable):
+    """Another process has the port open: its flock (POSIX) or Windows' exclusive open refused us."""
+
+    def __init__(self, url, pids):
+        self.url, self.pids = url, list(pids)
+        by = f" (by pid {', '.join(map(str, self.pids))})" if self.pids else ""
+        super().__init__(f"{url} is in use{by}: another program holds the rig; end it, or use another port")
+
+
+def _access_denied(exc) -> bool:
+    """Windows' answer for a COM port another process has open: pyserial's SerialException
+    wraps WinError 5 (PermissionError, "Access is denied") and carries no errno of its own (on
+    POSIX a permission problem has errno EACCES and means the user may not open the device)."""
+    text = str(exc)
+    return exc.errno is None and ("Access is denied" in text or "PermissionError(13" in text)
+
+
+def _pids_in_use(url, exc) -> list[int] | None:
+    """The pids holding `url` when exc says it is in use (else None): the flock's holders, or the
+    `rig` the port's holder file names (the only way to learn it on Windows)."""
+    from spinrig.host.device.holder import holder_of
+
+    if exc.errno in (errno.EAGAIN, errno.EWOULDBLOCK) and "exclusively lock" in str(exc):
+        pids = ports.lock_holders(url)
+    elif _access_denied(exc):
+        pids = []
+    else:
+        return None
+    if not pids and (found := holder_of(url)) is not None and found[0] != os.getpid():
+        pids = [found[0]]
+    return pids
+
+
+def open_serial(url, baud, exclusive=True):
     """The pyserial port for a device path or URL; one-line errors naming the fix.
 
     URL schemes beyond pyserial's own (`emu://`) must be registered with pyserial first: the
     command line does it (spinrig.host.emulator.harness.register) before it connects.
+    exclusive=False is for the E-stop byte only (send_estop_unlocked).
     """
     import serial
 
     try:
         # exclusive: a second program on the same port would mix its frames into ours (POSIX
         # flock; Windows opens COM ports exclusively anyway; URL transports ignore it).
-        return serial.serial_for_url(url, baudrate=baud, timeout=0.05, write_timeout=1.0, exclusive=True)
+        return serial.serial_for_url(url, baudrate=baud, timeout=0.05, write_timeout=1.0, exclusive=exclusive)
     except ValueError as exc:
         raise errors.BadInput(f"port {url}: {exc}") from exc
     except serial.SerialException as exc:
-        if exc.errno in (errno.EAGAIN, errno.EWOULDBLOCK) and "exclusively lock" in str(exc):
-            holders = ports.lock_holders(url)
-            by = f" (by pid {', '.join(map(str, holders))})" if holders else ""
-            raise errors.Unreachable(
-                f"{url} is in use{by}: another program holds the rig; end it, or use another port"
-            ) from exc
+        pids = _pids_in_use(url, exc)
+        if pids is not None:
+            raise PortInUse(url, pids) from exc
         reason = os.strerror(exc.errno) if isinstance(exc.errno, int) else " ".join(str(exc).split())
         raise errors.Unreachable(
             f"cannot open {url}: {reason}: check the cable, or choose another port with --port (`rig ports` lists them)"
@@ -58,6 +89,21 @@ def open_serial(url, baud):
         raise  # the emulated rig's own one-line errors (EmulatorNotBuilt ...)
     except (RuntimeError, OSError) as exc:
         raise errors.Unreachable(" ".join(str(exc).split())) from exc
+
+
+def send_estop_unlocked(url, baud):
+    """The E-stop byte on a port that another process holds and whose holder did not answer:
+    the port opened without the exclusive lock (POSIX flock is advisory), the byte written, the
+    port closed. Nothing is read (the other process reads the port), so nothing is confirmed.
+    Windows refuses a second open of a COM port at all: PortInUse again."""
+    from spinrig.protocol import ESTOP
+
+    port = open_serial(url, baud, exclusive=False)
+    try:
+        port.write(ESTOP)
+        port.flush()
+    finally:
+        port.close()
 
 
 class SignalGuard:

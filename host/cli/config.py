@@ -62,6 +62,7 @@ def describe(key, value):
         "min": key.min,
         "max": key.max,
         "values": list(key.values) or None,
+        "min_nonzero": key.min_nonzero or None,  # 0 or min_nonzero..max (tel_ms)
         "default": key.default,
         "doc": key.doc,
     }

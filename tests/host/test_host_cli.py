@@ -409,3 +409,11 @@ def test_ranges_in_options_and_help_texts_come_from_the_protocol_tables(rig):
     ):
         shown = rig(command, "--help").stdout
         assert text in " ".join(shown.split()) and "{limit}" not in shown
+
+
+def test_config_get_json_tells_the_rule_of_tel_ms(rig, scripted):
+    peer = scripted()
+    doc = json.loads(rig("--json", "--port", peer.path, "config", "get", "tel_ms").stdout)
+    assert (doc["min"], doc["min_nonzero"], doc["max"], doc["values"]) == (0, 20, 5000, None)
+    shown = rig("--port", peer.path, "config", "get", "tel_ms").stdout
+    assert shown.strip() == "tel_ms = 100 ms  (range 0 or 20..5000, default 100)"

@@ -96,7 +96,7 @@ RESET_CAUSES = (
 ERRORS = (
     (1, 'UNKNOWN_MESSAGE', 'No request with that name.'),
     (2, 'BAD_CRC', "The frame's CRC does not match its body; resend."),
-    (3, 'BAD_FRAME', "The frame does not follow the grammar (missing '*' and CRC, a bad name, a non-integer field); NAKed only when its seq can be read (a line whose seq cannot be read gets no reply at all)."),
+    (3, 'BAD_FRAME', "The frame does not follow the grammar (no '*' and four hex digits at the end, a bad name or number, too many fields, cut short by a new '$'). Only a line whose seq can be read gets this NAK; one whose seq cannot be read gets no reply at all."),
     (4, 'BAD_ARGUMENT', 'Wrong number of arguments for this request.'),
     (5, 'OUT_OF_RANGE', 'An argument is outside its documented range.'),
     (6, 'WRONG_STATE', 'Not allowed in the current state (e.g. CFG_SET while flag MOVING is set, SPIN during FIRE, CFG_SAVE while a save is running).'),

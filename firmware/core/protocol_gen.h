@@ -105,7 +105,7 @@
 // ---- Error codes (NAK), one table with PROTO_ERROR_LIST
 #define PROTO_ERR_UNKNOWN_MESSAGE  1                         // No request with that name.
 #define PROTO_ERR_BAD_CRC          2                         // The frame's CRC does not match its body; resend.
-#define PROTO_ERR_BAD_FRAME        3                         // The frame does not follow the grammar (missing '*' and CRC, a bad name, a non-integer field); NAKed only when its seq can be read (a line whose seq cannot be read gets no reply at all).
+#define PROTO_ERR_BAD_FRAME        3                         // The frame does not follow the grammar (no '*' and four hex digits at the end, a bad name or number, too many fields, cut short by a new '$'). Only a line whose seq can be read gets this NAK; one whose seq cannot be read gets no reply at all.
 #define PROTO_ERR_BAD_ARGUMENT     4                         // Wrong number of arguments for this request.
 #define PROTO_ERR_OUT_OF_RANGE     5                         // An argument is outside its documented range.
 #define PROTO_ERR_WRONG_STATE      6                         // Not allowed in the current state (e.g. CFG_SET while flag MOVING is set, SPIN during FIRE, CFG_SAVE while a save is running).
@@ -382,7 +382,7 @@
 #define PROTO_ERROR_LIST(X) \
   X(1, UNKNOWN_MESSAGE, "No request with that name.") \
   X(2, BAD_CRC, "The frame's CRC does not match its body; resend.") \
-  X(3, BAD_FRAME, "The frame does not follow the grammar (missing '*' and CRC, a bad name, a non-integer field); NAKed only when its seq can be read (a line whose seq cannot be read gets no reply at all).") \
+  X(3, BAD_FRAME, "The frame does not follow the grammar (no '*' and four hex digits at the end, a bad name or number, too many fields, cut short by a new '$'). Only a line whose seq can be read gets this NAK; one whose seq cannot be read gets no reply at all.") \
   X(4, BAD_ARGUMENT, "Wrong number of arguments for this request.") \
   X(5, OUT_OF_RANGE, "An argument is outside its documented range.") \
   X(6, WRONG_STATE, "Not allowed in the current state (e.g. CFG_SET while flag MOVING is set, SPIN during FIRE, CFG_SAVE while a save is running).") \

@@ -22,6 +22,7 @@ import random
 import threading
 import time
 import warnings
+from collections.abc import Callable
 
 from spinrig import protocol as P
 from spinrig.host.base.errors import (
@@ -40,15 +41,18 @@ log = logging.getLogger(__name__)
 
 RETRANSMIT_ERRORS = frozenset({"BAD_CRC", "BAD_FRAME", "FRAME_TOO_LONG"})  # it never arrived intact
 LEASE_FIELD = "lease"  # the token SPIN, MOTOR and PING carry: only the host that commanded motion renews
-DEFAULT_LEASE_MS = 1000
+DEFAULT_LEASE_MS = P.CONFIG["lease_ms"].default
 KEEPALIVE_FRACTION = 0.3  # ping every 30 % of the lease: two pings may be lost in a row
 BOOT_WAIT_S = 2.5  # optiboot runs 0.5-2 s after the DTR reset, then BOOT arrives
 HELLO_RETRY_S = 0.3
 SAVE_TIMEOUT_S = 1.0
 # Config changes need the rig at rest (flag MOVING clear). After a STOP the duties ramp down
-# through the slew limit: at most 1000 permille at the slowest slew_pm_s (100/s), plus a valve
-# pulse already running (valve_ms up to 2000), so this bounds the wait.
-AT_REST_TIMEOUT_S = 12.5
+# through the slew limit: at most full duty (MOTOR's duty_pm maximum) at the slowest slew_pm_s,
+# plus a valve pulse already running (the longest valve_ms), plus a margin: this bounds the wait
+# (12.5 s with the spec's 1000 permille, 100 permille/s and 2000 ms).
+_FULL_DUTY_PM = next(f.max for f in P.REQUESTS["MOTOR"].args if f.name == "duty_pm")
+AT_REST_MARGIN_S = 0.5
+AT_REST_TIMEOUT_S = _FULL_DUTY_PM / P.CONFIG["slew_pm_s"].min + ms_to_s(P.CONFIG["valve_ms"].max) + AT_REST_MARGIN_S
 AT_REST_POLL_S = 0.05
 COMMANDED_STATES = frozenset({"SPINUP", "READY", "ARMED", "FIRE", "MANUAL"})  # waiting would not end it
 
@@ -447,12 +451,13 @@ class Client:
         """A config value in the key's unit (see P.config_key(key).unit)."""
         return self.request("CFG_GET", key=P.config_key(key).id)["value"]
 
-    def config_set(self, key: str | int, value: int) -> int:
+    def config_set(self, key: str | int, value: int, on_wait: Callable[[], None] | None = None) -> int:
         """Set a config value in RAM (checked against the key's range first); returns the stored value.
 
-        Right after a STOP the motors are still ramping down: waits until the rig is at rest.
+        Right after a STOP the motors are still ramping down: waits until the rig is at rest,
+        calling on_wait() once first when it has to.
         """
-        return self._at_rest("CFG_SET", key=P.config_key(key).id, value=value)["value"]
+        return self._at_rest("CFG_SET", on_wait, key=P.config_key(key).id, value=value)["value"]
 
     def wait_at_rest(self, timeout: float = AT_REST_TIMEOUT_S) -> bool:
         """True once STATUS shows flag MOVING clear; False at once while motion is commanded, or at timeout."""
@@ -465,12 +470,18 @@ class Client:
                 return False
             time.sleep(AT_REST_POLL_S)
 
-    def _at_rest(self, name: str, **args: int) -> P.Message:
-        """A request the device takes only at rest (CFG_SET, CFG_RESET): on WRONG_STATE, wait for it, once."""
+    def _at_rest(self, name: str, on_wait: Callable[[], None] | None, **args: int) -> P.Message:
+        """A request the device takes only at rest (CFG_SET, CFG_RESET): on WRONG_STATE, wait for it
+        (on_wait() first, if the motors are still moving), once."""
         try:
             return self.request(name, **args)
         except NakError as exc:
-            if exc.name != "WRONG_STATE" or not self.wait_at_rest():
+            if exc.name != "WRONG_STATE":
+                raise
+            status = self.status()
+            if on_wait is not None and "MOVING" in status.flags and status.state not in COMMANDED_STATES:
+                on_wait()
+            if not self.wait_at_rest():
                 raise
         return self.request(name, **args)
 
@@ -491,13 +502,18 @@ class Client:
         """
         return self.request("CFG_SAVE", timeout=max(self.timeout, SAVE_TIMEOUT_S))["bytes"]
 
-    def config_reset(self) -> int:
-        """Load the defaults into RAM; returns how many keys were reset."""
-        return self._at_rest("CFG_RESET")["count"]
+    def config_reset(self, on_wait: Callable[[], None] | None = None) -> int:
+        """Load the defaults into RAM; returns how many keys were reset (waits as config_set)."""
+        return self._at_rest("CFG_RESET", on_wait)["count"]
 
     def tel_rate(self, period_s: float) -> float:
-        """Telemetry period in s (0 = off); returns the period in force."""
-        return ms_to_s(self.request("TEL_RATE", period_ms=s_to_ms(period_s))["period_ms"])
+        """Telemetry period in s (0 = off); returns the period in force.
+
+        The period takes the values of config key tel_ms (it sets that key): ProtocolError otherwise."""
+        period_ms, key = s_to_ms(period_s), P.CONFIG["tel_ms"]
+        if not key.allows(period_ms):
+            raise P.ProtocolError(f"TEL_RATE: period_ms={period_ms} is not allowed: tel_ms is {key.describe_range()}")
+        return ms_to_s(self.request("TEL_RATE", period_ms=period_ms)["period_ms"])
 
     def counters(self) -> dict[str, int]:
         """The device's link and loop health counters."""

@@ -248,6 +248,23 @@ def test_a_config_value_outside_the_spec_set_is_refused_before_the_rig_is_asked(
     assert peer.received("CFG_SET") == []
 
 
+@pytest.mark.parametrize("value", ["5", "19"])
+def test_a_telemetry_period_below_the_floor_is_refused_before_the_rig_is_asked(rig, scripted, value):
+    peer = scripted()
+    result = rig("--port", peer.path, "config", "set", "tel_ms", value)
+    assert result.exit_code == errors.USAGE
+    assert one_line(result.stderr).endswith(f"tel_ms must be 0 or 20..5000 ms, got {value}")
+    assert peer.received("CFG_SET") == []
+
+
+def test_monitor_rate_takes_the_telemetry_periods_of_the_spec(rig, scripted):
+    peer = scripted()
+    result = rig("--port", peer.path, "monitor", "--rate", "5ms")
+    assert result.exit_code == errors.USAGE
+    assert "5ms is out of range: give 0.02 to 5 s" in one_line(result.stderr)
+    assert peer.received("TEL_RATE") == []
+
+
 def test_a_config_value_the_firmware_refuses_is_explained_by_its_doc(rig, scripted):
     from spinrig import protocol
 
@@ -330,3 +347,73 @@ def test_stop_and_clear_report_what_the_device_said(rig, scripted):
     assert stopped.exit_code == 0 and stopped.stdout == "motors stopped: IDLE\n"
     cleared = rig("--port", peer.path, "clear")
     assert cleared.exit_code == 0 and cleared.stdout == "cleared the emergency stop; the rig is IDLE\n"
+
+
+def test_a_request_the_spec_refuses_on_the_host_is_bad_input_with_its_message(scripted, capsys):
+    """ProtocolError (the client's check of a request's arguments) exits 2 with its own line."""
+    import serial
+
+    from spinrig.host.device.client import Client
+
+    peer = scripted()
+    port = serial.Serial(peer.path, baudrate=P.BAUD, timeout=0.05)
+    client = Client(port)
+    try:
+        with pytest.raises(P.ProtocolError) as refused:
+            client.tel_rate(0.005)
+    finally:
+        client.close()
+        port.close()
+    assert errors.describe(refused.value) == (str(refused.value), errors.USAGE)
+    assert errors.report(refused.value) == errors.USAGE
+    assert capsys.readouterr().err == "rig: TEL_RATE: period_ms=5 is not allowed: tel_ms is 0 or 20..5000 ms\n"
+
+
+def test_a_refused_measurement_entry_is_bad_input():
+    from spinrig.host.base.errors import BadInput
+    from spinrig.host.experiment.measure import EntryError, parse_distance
+
+    with pytest.raises(EntryError) as refused:
+        parse_distance("three metres")
+    assert isinstance(refused.value, BadInput) and isinstance(refused.value, ValueError)
+    assert errors.describe(refused.value) == (str(refused.value), errors.USAGE)
+
+
+def test_the_simulations_out_of_reach_is_not_the_hosts_unreachable():
+    from spinrig import sim
+    from spinrig.host.base.errors import Unreachable
+
+    assert sim.OutOfReach.__name__ != Unreachable.__name__ and not issubclass(sim.OutOfReach, Unreachable)
+    assert "Unreachable" not in sim.__all__
+
+
+def test_ranges_in_options_and_help_texts_come_from_the_protocol_tables(rig):
+    from spinrig.host.cli.flash import emulator
+    from spinrig.host.cli.params import DutyList
+    from spinrig.host.device import client
+    from spinrig.host.device.replies import SPIN_LIMIT_HZ
+
+    ppr = next(p for p in emulator.params if p.name == "ppr")
+    enc_ppr = P.CONFIG["enc_ppr"]
+    assert (ppr.type.min, ppr.type.max, ppr.default) == (enc_ppr.min, enc_ppr.max, enc_ppr.default)
+    duty = next(f for f in P.REQUESTS["MOTOR"].args if f.name == "duty_pm")
+    assert DutyList.duty_max_pm == duty.max
+    assert client.DEFAULT_LEASE_MS == P.CONFIG["lease_ms"].default
+    slowest_ramp_s = duty.max / P.CONFIG["slew_pm_s"].min
+    assert client.AT_REST_TIMEOUT_S == slowest_ramp_s + P.CONFIG["valve_ms"].max / 1000 + client.AT_REST_MARGIN_S
+    limit = f"{SPIN_LIMIT_HZ:g}"
+    for command, text in (
+        ("spin", f"-{limit}..{limit}"),
+        ("predict", f"−{limit}..{limit}"),
+        ("aim", f"−{limit}..{limit}"),
+    ):
+        shown = rig(command, "--help").stdout
+        assert text in " ".join(shown.split()) and "{limit}" not in shown
+
+
+def test_config_get_json_tells_the_rule_of_tel_ms(rig, scripted):
+    peer = scripted()
+    doc = json.loads(rig("--json", "--port", peer.path, "config", "get", "tel_ms").stdout)
+    assert (doc["min"], doc["min_nonzero"], doc["max"], doc["values"]) == (0, 20, 5000, None)
+    shown = rig("--port", peer.path, "config", "get", "tel_ms").stdout
+    assert shown.strip() == "tel_ms = 100 ms  (range 0 or 20..5000, default 100)"

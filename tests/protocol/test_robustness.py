@@ -18,7 +18,10 @@ def _field_values(draw, fields):
     for f in fields:
         if f.kind == "config_value":
             key = CONFIG_BY_ID[values["key"]]
-            values[f.name] = draw(st.sampled_from(key.values) if key.values else st.integers(key.min, key.max))
+            # anywhere the key allows: its value set, or its range (less a gap such as tel_ms's 1..19)
+            values[f.name] = draw(
+                st.sampled_from(key.values) if key.values else st.integers(key.min, key.max).filter(key.allows)
+            )
         elif f.kind == "enum:config":
             values[f.name] = draw(st.sampled_from(sorted(CONFIG_BY_ID)))
         elif f.kind.startswith("enum:"):

@@ -62,9 +62,32 @@ def wait_until(page, expression, timeout_s=10.0):
         time.sleep(0.02)
 
 
-def fits_the_screen(page):
-    width, height = page.evaluate("[document.documentElement.scrollWidth, document.documentElement.scrollHeight]")
-    return width <= 1920 and height <= 1080
+# every element of every panel shown, against its panel's box: [(panel, element, its box, the panel's)]
+OUTSIDE_ITS_PANEL = """() => {
+  const box = (r) => [r.left, r.top, r.right, r.bottom].map(Math.round);
+  const outside = [];
+  for (const panel of document.querySelectorAll(".panel")) {
+    if (!panel.getClientRects().length) continue;
+    const p = panel.getBoundingClientRect();
+    if (p.right > innerWidth + 0.5 || p.bottom > innerHeight + 0.5 || p.left < -0.5 || p.top < -0.5)
+      outside.push([panel.id, "the window", box(p), [0, 0, innerWidth, innerHeight]]);
+    for (const el of panel.querySelectorAll("*")) {
+      if (!el.getClientRects().length) continue;
+      const r = el.getBoundingClientRect();
+      if (r.width === 0 && r.height === 0) continue;
+      if (r.right > p.right + 0.5 || r.bottom > p.bottom + 0.5 || r.left < p.left - 0.5 || r.top < p.top - 0.5)
+        outside.push([panel.id, el.tagName.toLowerCase() + (el.id ? "#" + el.id : "." + el.getAttribute("class")), box(r), box(p)]);
+    }
+  }
+  return outside;
+}"""
+
+
+def assert_panels_fit(page):
+    """Nothing clipped: every panel inside the window, everything in a panel inside the panel."""
+    outside = page.evaluate(OUTSIDE_ITS_PANEL)
+    size = page.viewport_size
+    assert outside == [], f"at {size['width']}x{size['height']}, outside its panel: {outside[:5]}"
 
 
 def screenshot(page, name):
@@ -133,7 +156,7 @@ def test_spin_page_follows_the_rig_state_speeds_prediction_and_shot(xdg, page):
         op.send("\r")
         number = op.expect(r"shot #(\d+) at").group(1)
         wait_text(page, "#last-shot", f"#{number} at")
-        assert fits_the_screen(page)
+        assert_panels_fit(page)
         screenshot(page, "spin.png")
         op.send("q")
         assert op.wait() == 0
@@ -183,7 +206,7 @@ def test_session_run_page_grows_graph_4_shot_by_shot_with_a_crowd_watching(xdg, 
         assert float(point.get_attribute("data-distance")) == pytest.approx(3.46)
         assert pages[0].locator("#graph4 line.errbar").count() >= 1, "two shots: an error bar"
         assert text(pages[0], "#last-shot").startswith("-10.0 Hz trial 2: 3.400 m")
-        assert fits_the_screen(pages[0])
+        assert_panels_fit(pages[0])
         screenshot(pages[0], "session.png")
         op.send("q")
         assert op.wait() == 0
@@ -268,7 +291,7 @@ def test_the_page_needs_no_network_but_its_server(xdg, page):
         assert page.locator("#graph4 circle.shot").count() == 27
         assert elsewhere == [], elsewhere
         assert {u[len(origin) :] for u in served} >= {"/", "/view.css", "/view.js", "/events"}
-        assert fits_the_screen(page)
+        assert_panels_fit(page)
         screenshot(page, "rig-view.png")
     finally:
         op.close()
@@ -374,3 +397,68 @@ def stalled_stream(url):
     sock.setsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF, 4096)
     sock.sendall(b"GET /events HTTP/1.1\r\nHost: view\r\n\r\n")
     return sock
+
+
+def campaign_document(name, settings, trials):
+    """A session export with `settings` spins over -16..16 Hz, `trials` each, all measured but
+    the last slot (so that `session run` has one to shoot)."""
+    spins = [round(-16 + 32 * i / (settings - 1), 2) for i in range(settings)]
+    plan = [
+        {"position": i, "setting_hz": s, "trial": t}
+        for i, (s, t) in enumerate((s, t) for s in spins for t in range(1, trials + 1))
+    ]
+    shots = [
+        {
+            **slot,
+            "status": "ok",
+            "spin_source": "video",
+            "spin_hz": round(slot["setting_hz"] * 0.9 + 0.05 * slot["trial"], 2),
+            "distance_m": round(3.3 - 0.02 * slot["setting_hz"] + 0.03 * slot["trial"], 3),
+        }
+        for slot in plan[:-1]
+    ]
+    session = {"name": name, "trials": trials, "spins": spins}
+    return {"format": "spinrig-session", "schema": 4, "session": session, "plan": plan, "shots": shots}
+
+
+@pytest.mark.parametrize("settings, trials", [(9, 1), (9, 10), (17, 1), (17, 10), (33, 2)])
+@pytest.mark.parametrize("command", ["session run", "view"])
+def test_a_campaign_of_any_size_fits_its_panel_on_a_projector_and_a_laptop(
+    xdg, page, tmp_path, command, settings, trials
+):
+    """Beside the rig (`session run`) or alone (`rig view`): Table 4 and Graph 4 shrink to the
+    room they have, at 1920x1080 and 1280x720; past what fits, the table shows the rows around
+    the latest setting and says how many more there are, the graph shows every one."""
+    import json
+
+    file = tmp_path / "campaign.json"
+    file.write_text(json.dumps(campaign_document("court", settings, trials)))
+    rig_json("--json", "session", "import", str(file))
+    args = ("--port", "emu://", "session", "run", "court") if command == "session run" else ("view", "court")
+    op, url = viewed(*args)
+    planned = settings * trials
+    means = settings if trials > 1 else settings - 1  # the last setting's one slot is the one left
+    try:
+        for width, height in ((1920, 1080), (1280, 720)):
+            page.set_viewport_size({"width": width, "height": height})
+            if page.url != url:
+                page.goto(url)
+            # the page has laid itself out again for the new size
+            wait_until(page, "Math.abs(document.body.getBoundingClientRect().width - innerWidth) < 1")
+            wait_text(page, "#session-progress", f"{planned - 1} of {planned} measured")
+            expect(page.locator("#graph4 circle.mean")).to_have_count(means)
+            assert page.locator("#graph4 circle.shot").count() == planned - 1
+            assert_panels_fit(page)
+            rows = page.locator("#table4 tr:not(.more)").count() - 1  # less the heading
+            more = page.locator("#table4 tr.more")
+            if settings <= 17:
+                assert rows == means and more.count() == 0, "up to 17 settings every row is shown"
+            else:
+                hidden = int(re.match(r"\+(\d+) more settings", more.inner_text()).group(1))
+                assert rows + hidden == means and rows >= 15
+                assert "+16.00" in text(page, "#table4 tr.latest"), "the latest setting stays in view"
+            graph, panel = page.locator("#graph4").bounding_box(), page.locator("#session").bounding_box()
+            assert graph["height"] >= panel["height"] / 3, ("Graph 4 keeps a third of the panel at least", graph, panel)
+            screenshot(page, f"campaign-{command.replace(' ', '-')}-{settings}x{trials}-{width}.png")
+    finally:
+        op.close()

@@ -4,12 +4,16 @@
 const CHART_WINDOW_S = 20;
 const STALE_AFTER_MS = 3000; // no telemetry for this long: the speeds are greyed out
 const SVG = "http://www.w3.org/2000/svg";
+const DESIGN_W = 1920, DESIGN_H = 1080; // the page is laid out for this, then scaled to the window
+const TABLE_SIZES = { run: [22, 20, 18], alone: [28, 25, 22, 20] }; // Table 4's type, largest first
+const GRAPH_MIN = 0.45; // beside the rig, Graph 4 keeps at least this share of the campaign's height
 
 const $ = (id) => document.getElementById(id);
 const samples = []; // {t, a, b, target}: the rolling chart's data
 let lastTelAt = 0;
 let live = false;
 let chartDirty = false; // redraw only when a sample came: twenty idle pages cost nothing
+let shownSession = null; // the last campaign drawn: laid out again when the window changes size
 
 function signed(v, places) {
   return (v >= 0 ? "+" : "") + v.toFixed(places);
@@ -173,8 +177,37 @@ function showSession(s) {
   $("session-name").textContent = s.name;
   $("session-progress").textContent = s.measured + " of " + s.planned + " measured";
   $("session-model").textContent = s.model ? "model: " + s.model : "";
+  shownSession = s;
+  layoutSession();
+  showLastRecord(s.last);
+}
+
+// Table 4 in the largest type that leaves Graph 4 its room; when even the smallest is too tall,
+// the rows around the latest setting and a line saying how many more there are (the graph shows all).
+function layoutSession() {
+  const s = shownSession;
+  if (!s) return;
   const latest = s.last && s.last.status === "ok" ? s.last.setting_hz : null;
   const table = $("table4");
+  const box = table.parentElement;
+  const alone = document.body.classList.contains("no-rig");
+  const room = alone ? box.clientHeight : box.clientHeight * (1 - GRAPH_MIN);
+  const fits = () => table.offsetHeight <= room && table.getBoundingClientRect().right <= box.getBoundingClientRect().right + 0.5;
+  const sizes = TABLE_SIZES[alone ? "alone" : "run"];
+  for (const size of sizes) {
+    table.style.fontSize = size + "px";
+    fillTable(table, s.rows, latest, 0, s.rows.length, s.name);
+    if (fits()) break;
+  }
+  const at = Math.max(0, s.rows.findIndex((r) => r.setting_hz === latest));
+  for (let shown = s.rows.length - 1; shown >= 1 && !fits(); shown--) {
+    const first = Math.min(Math.max(0, at - Math.floor(shown / 2)), s.rows.length - shown);
+    fillTable(table, s.rows, latest, first, shown, s.name);
+  }
+  drawGraph4(s, latest);
+}
+
+function fillTable(table, rows, latest, first, shown, name) {
   clear(table);
   const head = table.insertRow();
   for (const h of ["set Hz", "n", "spin Hz", "dist m", "± m", "model m", "resid m"]) {
@@ -182,32 +215,47 @@ function showSession(s) {
     th.textContent = h;
     head.appendChild(th);
   }
-  for (const r of s.rows) {
+  for (const r of rows.slice(first, first + shown)) {
     const row = table.insertRow();
     if (r.setting_hz === latest) row.className = "latest";
     for (const k of ["setting", "n", "spin", "distance", "distance_unc", "predicted", "residual"]) {
       row.insertCell().textContent = k === "n" ? r.n : r.text[k];
     }
   }
-  drawGraph4(s, latest);
-  showLastRecord(s.last);
+  if (shown < rows.length) {
+    const more = table.insertRow();
+    more.className = "more";
+    const cell = more.insertCell();
+    cell.colSpan = 7;
+    cell.textContent = "+" + (rows.length - shown) + " more settings: all on Graph 4, listed by rig report " + name;
+  }
 }
 
+// Graph 4 drawn at the size its box has now (the viewBox is its size in CSS pixels, so the type
+// keeps its size whatever room the table left).
 function drawGraph4(s, latest) {
   const svg = $("graph4");
   clear(svg);
+  const w = Math.max(200, svg.clientWidth || 640), h = Math.max(160, svg.clientHeight || 520);
+  svg.setAttribute("viewBox", "0 0 " + w + " " + h);
+  const left = 64, right = w - 16, top = 14, bottom = h - 40;
   const dists = s.curve.map((c) => c[1]).concat(s.shots.map((p) => p[1]));
-  const lo = Math.floor(Math.min(...dists) * 2) / 2, hi = Math.ceil(Math.max(...dists) * 2) / 2;
-  const x = scale(-16, 16, 60, 625), y = scale(lo, hi, 480, 14);
-  for (let v = lo; v <= hi + 1e-9; v += 0.5) {
-    svgEl(svg, "line", { class: "grid", x1: 60, y1: y(v), x2: 625, y2: y(v) });
-    svgEl(svg, "text", { x: 8, y: y(v) + 6 }, v.toFixed(1));
+  let lo = Math.min(...dists), hi = Math.max(...dists);
+  // grid lines at least 44 px apart
+  const step = [0.25, 0.5, 1, 2, 5].find((st) => ((bottom - top) * st) / (Math.ceil(hi / st) * st - Math.floor(lo / st) * st || st) >= 44) || 5;
+  lo = Math.floor(lo / step) * step;
+  hi = Math.ceil(hi / step) * step;
+  if (hi === lo) hi = lo + step;
+  const x = scale(-16, 16, left, right), y = scale(lo, hi, bottom, top);
+  for (let v = lo; v <= hi + 1e-9; v += step) {
+    svgEl(svg, "line", { class: "grid", x1: left, y1: y(v), x2: right, y2: y(v) });
+    svgEl(svg, "text", { x: 6, y: y(v) + 7 }, v.toFixed(step < 0.5 ? 2 : 1));
   }
-  for (let v = -16; v <= 16; v += 4) svgEl(svg, "text", { x: x(v) - 12, y: 504 }, String(v));
-  svgEl(svg, "line", { class: "axis", x1: 60, y1: 480, x2: 625, y2: 480 });
-  svgEl(svg, "line", { class: "axis", x1: 60, y1: 14, x2: 60, y2: 480 });
-  svgEl(svg, "text", { x: 500, y: 472 }, "spin Hz");
-  svgEl(svg, "text", { x: 66, y: 34 }, "2nd bounce m");
+  for (let v = -16; v <= 16; v += 4) svgEl(svg, "text", { x: x(v) - 12, y: h - 12 }, String(v));
+  svgEl(svg, "line", { class: "axis", x1: left, y1: bottom, x2: right, y2: bottom });
+  svgEl(svg, "line", { class: "axis", x1: left, y1: top, x2: left, y2: bottom });
+  svgEl(svg, "text", { x: right - 80, y: bottom - 10 }, "spin Hz");
+  svgEl(svg, "text", { x: left + 8, y: top + 22 }, "2nd bounce m");
   svgEl(svg, "polyline", { class: "curve", points: s.curve.map((c) => x(c[0]) + "," + y(c[1])).join(" ") });
   for (const p of s.shots) svgEl(svg, "circle", { class: "shot", cx: x(p[0]), cy: y(p[1]), r: 4 });
   for (const r of s.rows) {
@@ -222,6 +270,17 @@ function drawGraph4(s, latest) {
   }
 }
 
+// The whole page scaled so that its 1920x1080 layout fills the window (a 1280x720 laptop, a 4K
+// projector): the longer side gets the room to spare.
+function fitWindow() {
+  const k = Math.min(innerWidth / DESIGN_W, innerHeight / DESIGN_H);
+  const body = document.body;
+  body.style.width = innerWidth / k + "px";
+  body.style.height = innerHeight / k + "px";
+  body.style.transform = k === 1 ? "" : "scale(" + k + ")";
+  layoutSession();
+}
+
 // ---------------------------------------------------------------- the stream
 
 function showCommand(c) {
@@ -232,6 +291,7 @@ function showCommand(c) {
   $("last-shot").textContent = "none yet";
   $("last-shot").className = "last-shot dim";
   document.body.classList.toggle("no-rig", !c.live);
+  shownSession = null;
   if (!c.predicts) {
     clear($("flight"));
     svgEl($("flight"), "text", { x: 20, y: 150 }, "no prediction: " + c.command + " only watches the rig");
@@ -272,5 +332,7 @@ function tick() {
   requestAnimationFrame(() => setTimeout(tick, 100));
 }
 
+fitWindow();
+addEventListener("resize", fitWindow);
 connect();
 tick();

@@ -1,7 +1,8 @@
 """The live view's web server: Starlette on uvicorn in a background thread; GET only, the page, its two assets, a JSON snapshot and a server-sent event stream.
 
 Read-only by construction: there is no route that takes input, every method but GET is refused
-with 405 before any route is looked at, and every other path is 404. The page's assets ship in
+with 405 before any route is looked at, every other path is 404, and so is a request to upgrade
+the connection to a WebSocket (or any other protocol). The page's assets ship in
 the package (no CDN), and its Content-Security-Policy lets it talk to this server alone.
 """
 
@@ -59,11 +60,18 @@ class ViewApp:
 
         if scope["type"] == "lifespan":
             return
-        if scope["type"] != "http":  # websockets and the like: nothing here speaks them
+        if scope["type"] != "http":  # no other kind comes: the server is started without WebSocket support
             return
         path = scope["path"]
+        upgrade = dict(scope["headers"]).get(b"upgrade")
         if scope["method"] != "GET":
             reply = PlainTextResponse("read-only: only GET\n", status_code=405, headers={"Allow": "GET"})
+        elif upgrade is not None:  # a WebSocket (or any other protocol): only GET and server-sent events here
+            reply = PlainTextResponse(
+                "no WebSocket here: the page's updates are server-sent events at /events\n",
+                status_code=404,
+                headers={"Connection": "close"},
+            )
         elif path in self.assets:
             body, kind = self.assets[path]
             reply = Response(body, media_type=kind)
@@ -172,8 +180,16 @@ class ViewServer:
             hub.attach(asyncio.get_running_loop())
             await self.server.serve(sockets=[sock])
 
+        # ws="none": an upgrade request reaches the app as the plain GET it is (and is refused there),
+        # whichever WebSocket library happens to be installed
         config = uvicorn.Config(
-            app, log_config=None, log_level="warning", access_log=False, lifespan="off", timeout_graceful_shutdown=1
+            app,
+            log_config=None,
+            log_level="warning",
+            access_log=False,
+            lifespan="off",
+            ws="none",
+            timeout_graceful_shutdown=1,
         )
         self.server = uvicorn.Server(config)
         self.thread = threading.Thread(

@@ -182,3 +182,22 @@ def test_rig_view_of_a_session_that_is_not_there_is_one_line(xdg):
     rig("session", "import", "--essay", "essay")
     line = one_line_error(rig("view", "esay"), 2)
     assert "esay" in line
+
+
+@pytest.mark.parametrize("path", ["/", "/events", "/ws"])
+def test_a_websocket_upgrade_is_refused_with_404_and_the_connection_closed(served, path):
+    """A browser's WebSocket handshake, byte for byte: a clean 404 naming the event stream, the
+    connection closed by the server, and the server serving on as before."""
+    with socket.create_connection((served.server.host, served.server.port), timeout=5) as sock:
+        sock.sendall(
+            f"GET {path} HTTP/1.1\r\nHost: view\r\nUpgrade: websocket\r\nConnection: Upgrade\r\n"
+            "Sec-WebSocket-Key: dGhlIHNhbXBsZSBub25jZQ==\r\nSec-WebSocket-Version: 13\r\n\r\n".encode()
+        )
+        reply = b""
+        while chunk := sock.recv(4096):  # the server closes: recv returns b"" (a timeout would raise)
+            reply += chunk
+    head, _, body = reply.partition(b"\r\n\r\n")
+    assert head.startswith(b"HTTP/1.1 404 "), reply
+    assert b"connection: close" in head.lower()
+    assert body == b"no WebSocket here: the page's updates are server-sent events at /events\n"
+    assert request(served, "GET", "/")[0] == 200

@@ -898,7 +898,8 @@ def view(options, name, address, sim_options, db):
     """Serve session NAME's Table 4 and Graph 4 in a browser from the shot log alone (no rig).
 
     The page follows the log as shots are added, so it works beside a `rig session run` of the
-    same session in another terminal. Ctrl-C ends it.
+    same session in another terminal. It only reads the log: a read-only copy will do, and the
+    file is never changed (an older log is not upgraded). Ctrl-C ends it.
 
     \b
     Examples:
@@ -911,7 +912,7 @@ def view(options, name, address, sim_options, db):
     from spinrig.host.experiment.report import model_label
     from spinrig.host.view.live import LiveView
 
-    with ShotLog(db, create=False) as log:
+    with ShotLog(db, readonly=True) as log:  # the page reads: a read-only copy will do, nothing is changed
         path = log.path
         log.session(name)  # a typo in NAME is one line now, not a page saying nothing
     session = (path, name, sim_options, model_label(sim_options))

@@ -1,8 +1,17 @@
 """The live view's server over real HTTP: read-only by construction, assets from the package, the hub coalescing for slow clients, `--view` refusals."""
 
+import hashlib
 import http.client
 import json
+import os
+import shutil
+import signal
 import socket
+import sqlite3
+import subprocess
+import sys
+import time
+from pathlib import Path
 
 import pytest
 from experiment_support import one_line_error, rig, xdg  # noqa: F401  (fixture)
@@ -201,3 +210,105 @@ def test_a_websocket_upgrade_is_refused_with_404_and_the_connection_closed(serve
     assert b"connection: close" in head.lower()
     assert body == b"no WebSocket here: the page's updates are server-sent events at /events\n"
     assert request(served, "GET", "/")[0] == 200
+
+
+RIG = Path(sys.executable).with_name("rig")
+FIXTURES = Path(__file__).resolve().parents[1] / "experiment" / "fixtures"
+
+
+class RigView:
+    """`rig view ARGS --at 127.0.0.1:0` as its own process (`argv` may wrap it, e.g. in a namespace):
+    the URL it printed, its /api/state, and Ctrl-C at the end."""
+
+    def __init__(self, *args, argv=None):
+        command = [str(RIG), "view", *map(str, args), "--at", "127.0.0.1:0"]
+        self.proc = subprocess.Popen((argv or []) + command, stderr=subprocess.PIPE, text=True, start_new_session=True)
+        line = self.proc.stderr.readline()
+        assert line.startswith("live view: "), line + self.proc.stderr.read() if self.proc.poll() is not None else line
+        self.url = line.split()[2]
+
+    def state(self):
+        import urllib.request
+
+        return json.load(urllib.request.urlopen(self.url + "api/state", timeout=5))
+
+    def session(self, wanted, timeout_s=10.0):
+        """The page's campaign once `wanted(session)` holds."""
+        deadline = time.monotonic() + timeout_s
+        while True:
+            session = self.state().get("session")
+            if session is not None and wanted(session):
+                return session
+            assert time.monotonic() < deadline, f"the page never showed it; it shows {session}"
+            time.sleep(0.1)
+
+    def stop(self):
+        if self.proc.poll() is None:
+            os.killpg(self.proc.pid, signal.SIGINT)
+        code = self.proc.wait(timeout=15)
+        self.proc.stderr.close()
+        return code
+
+
+def digest(path):
+    return hashlib.sha256(path.read_bytes()).hexdigest()
+
+
+def a_copied_log(path):
+    """A shot log with a finished session, as a copy of one is: a single file (no WAL beside it)."""
+    assert rig("session", "import", "--essay", "essay", "--db", path).exit_code == 0
+    with sqlite3.connect(path) as db:
+        db.execute("PRAGMA journal_mode=DELETE")
+    return path
+
+
+def test_rig_view_reads_a_read_only_copy_of_the_log_and_leaves_it_byte_for_byte(xdg, tmp_path):
+    path = a_copied_log(tmp_path / "copy" / "shots.sqlite3")
+    path.chmod(0o444)
+    before = digest(path)
+    view = RigView("essay", "--db", path)
+    try:
+        session = view.session(lambda s: s["measured"] == 27)
+        assert len(session["rows"]) == 9 and len(session["shots"]) == 27
+    finally:
+        assert view.stop() == 0
+    assert digest(path) == before, "the page only reads: not a byte of the log changes"
+    assert sorted(p.name for p in path.parent.iterdir()) == ["shots.sqlite3"]
+
+
+@pytest.mark.skipif(shutil.which("unshare") is None, reason="needs unshare(1)")
+def test_rig_view_serves_a_log_on_a_read_only_mount(xdg, tmp_path):
+    folder = tmp_path / "ro"
+    path = a_copied_log(folder / "shots.sqlite3")
+    with sqlite3.connect(path) as db:
+        db.execute("PRAGMA journal_mode=WAL")  # the mode rig leaves a log in, with no -shm beside it
+    before = digest(path)
+    if subprocess.run(["unshare", "-rm", "true"], capture_output=True).returncode != 0:
+        pytest.skip("no unprivileged mount namespaces here")
+    # the mount is made in a namespace of its own, then `rig view` is exec'd there (the network is the test's)
+    wrap = ["unshare", "-rm", "sh", "-ec", f'mount --bind -o ro "{folder}" "{folder}"; exec "$@"', "sh"]
+    view = RigView("essay", "--db", path, argv=wrap)
+    try:
+        assert view.session(lambda s: s["measured"] == 27)["name"] == "essay"
+    finally:
+        assert view.stop() == 0
+    assert digest(path) == before
+    assert sorted(p.name for p in folder.iterdir()) == ["shots.sqlite3"]
+
+
+def test_rig_view_never_upgrades_an_older_log(xdg, tmp_path):
+    path = tmp_path / "old.sqlite3"
+    raw = sqlite3.connect(path)
+    raw.executescript((FIXTURES / "shotlog_v1.sql").read_text())
+    raw.close()
+    before = digest(path)
+    # its own process: a `rig view` that did not refuse would serve until stopped
+    result = subprocess.run(
+        [str(RIG), "view", "court-march", "--db", str(path), "--at", "127.0.0.1:0"],
+        capture_output=True,
+        text=True,
+        timeout=30,
+    )
+    assert result.returncode == 2 and result.stderr.count("\n") == 1, result.stderr
+    assert "schema v1" in result.stderr and "upgrades it" in result.stderr, result.stderr
+    assert digest(path) == before

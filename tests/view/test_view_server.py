@@ -312,3 +312,44 @@ def test_rig_view_never_upgrades_an_older_log(xdg, tmp_path):
     assert result.returncode == 2 and result.stderr.count("\n") == 1, result.stderr
     assert "schema v1" in result.stderr and "upgrades it" in result.stderr, result.stderr
     assert digest(path) == before
+
+
+@pytest.mark.emulator
+def test_rig_view_follows_shots_that_another_process_logs(xdg, firmware_elf):
+    """`rig view court` in one process, `rig session run court` on the emulated rig in another:
+    each shot the second logs reaches the first's event stream within a second or two."""
+    from pty_operator import PtyOperator
+    from test_session_run import fire, results
+
+    from spinrig.host.emulator.harness import default_binary
+
+    if not default_binary().exists():
+        pytest.fail(f"{default_binary()} is missing: run `make emulator`")
+    assert rig("session", "new", "court", "--spins", "-10,10", "--trials", "2").exit_code == 0
+    view = RigView("court")
+    run = None
+    try:
+        host, port = view.url.split("//")[1].rstrip("/").split(":")
+        connection = http.client.HTTPConnection(host, int(port), timeout=10)
+        connection.request("GET", "/events")
+        stream = connection.getresponse()
+
+        def measured(n):
+            events = read_events(stream, lambda ev: any(e == "session" and d["measured"] == n for e, d in ev))
+            return next(d for e, d in reversed(events) if e == "session")
+
+        assert measured(0)["planned"] == 4
+        run = PtyOperator("--port", "emu://", "session", "run", "court")
+        for n, distance in ((1, "3.52"), (2, "3.40")):
+            fire(run)
+            results(run, distance)
+            logged_at = time.monotonic()
+            session = measured(n)
+            assert time.monotonic() - logged_at < 3.0, "the page follows the other process's log"
+            assert session["last"]["distance_m"] == float(distance) and session["last"]["status"] == "ok"
+        assert [d for _, d in session["shots"]] == [3.52, 3.40]
+        connection.close()
+    finally:
+        if run is not None:
+            run.close()
+        assert view.stop() == 0

@@ -18,6 +18,7 @@ def xdg(tmp_path, monkeypatch):
         monkeypatch.setenv(f"XDG_{name.upper()}_HOME", str(path))
     for name in ("RIG_DB", "RIG_JSON", "RIG_PORT", "RIG_BAUD", "RIG_VERBOSE", "RIG_MODEL", "RIG_AERO", "RIG_PROFILE"):
         monkeypatch.delenv(name, raising=False)
+    monkeypatch.delenv("RIG_VIEW", raising=False)  # no test serves a page it did not ask for
     return dirs
 
 

@@ -353,3 +353,30 @@ def test_rig_view_follows_shots_that_another_process_logs(xdg, firmware_elf):
         if run is not None:
             run.close()
         assert view.stop() == 0
+
+
+@pytest.mark.emulator
+def test_the_rig_view_variable_starts_the_view_as_the_option_does(xdg, firmware_elf):
+    """RIG_VIEW=127.0.0.1:0 and no --view: `rig monitor` serves the page and names its URL."""
+    import urllib.request
+
+    from pty_operator import PtyOperator
+
+    op = PtyOperator("--port", "emu://", "monitor", env={"RIG_VIEW": "127.0.0.1:0"})
+    try:
+        url = op.expect(r"live view: (http://127\.0\.0\.1:\d+/)").group(1)
+        deadline = time.monotonic() + 10
+        while (state := json.load(urllib.request.urlopen(url + "api/state", timeout=5))).get("link") is None:
+            assert time.monotonic() < deadline, state
+            time.sleep(0.1)
+        assert state["command"]["command"] == "rig monitor" and state["link"]["port"] == "emu://"
+        op.send("\x03")
+        assert op.wait() == 0
+    finally:
+        op.close()
+
+
+def test_a_bad_rig_view_variable_is_one_line_and_exit_2(xdg, monkeypatch):
+    monkeypatch.setenv("RIG_VIEW", "70000")
+    line = one_line_error(rig("--port", "loop://", "spin", "-10"), 2)
+    assert "70000" in line and "0..65535" in line

@@ -380,3 +380,21 @@ def test_a_bad_rig_view_variable_is_one_line_and_exit_2(xdg, monkeypatch):
     monkeypatch.setenv("RIG_VIEW", "70000")
     line = one_line_error(rig("--port", "loop://", "spin", "-10"), 2)
     assert "70000" in line and "0..65535" in line
+
+
+def test_a_missing_browser_fails_the_browser_tests_naming_make_setup(tmp_path, monkeypatch):
+    from view_support import require_chromium
+
+    monkeypatch.setenv("PATH", str(tmp_path))  # no chromium on PATH either
+    with pytest.raises(pytest.fail.Exception) as failed:
+        require_chromium(str(tmp_path / "chromium"))
+    assert str(failed.value) == f"{tmp_path / 'chromium'} is missing: run `make setup` (it installs Debian's chromium)"
+
+
+def test_missing_view_libraries_fail_the_view_tests_naming_make_setup(monkeypatch):
+    from view_support import require_view_extra
+
+    monkeypatch.setitem(sys.modules, "uvicorn", None)
+    with pytest.raises(pytest.fail.Exception) as failed:
+        require_view_extra()
+    assert "uvicorn" in str(failed.value) and "make setup" in str(failed.value)

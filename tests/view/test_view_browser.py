@@ -229,6 +229,10 @@ def test_monitor_page_shows_the_rig_without_a_prediction(xdg, page):
         wait_text(page, "#speed-a", "+0.00")
         wait_text(page, "#flight", "no prediction")
         assert text(page, "#link").startswith("emu:// · firmware ")
+        for width, height in ((1920, 1080), (1280, 720), (1024, 768)):
+            page.set_viewport_size({"width": width, "height": height})
+            wait_until(page, "Math.abs(document.body.getBoundingClientRect().width - innerWidth) < 1")
+            assert_panels_fit(page)
         op.send("\x03")  # Ctrl-C ends `rig monitor` normally
         assert op.wait() == 0
         wait_text(page, "#connection", "offline")
@@ -439,7 +443,7 @@ def test_a_campaign_of_any_size_fits_its_panel_on_a_projector_and_a_laptop(
     planned = settings * trials
     means = settings if trials > 1 else settings - 1  # the last setting's one slot is the one left
     try:
-        for width, height in ((1920, 1080), (1280, 720)):
+        for width, height in ((1920, 1080), (1280, 720), (1024, 768)):
             page.set_viewport_size({"width": width, "height": height})
             if page.url != url:
                 page.goto(url)
@@ -451,12 +455,16 @@ def test_a_campaign_of_any_size_fits_its_panel_on_a_projector_and_a_laptop(
             assert_panels_fit(page)
             rows = page.locator("#table4 tr:not(.more)").count() - 1  # less the heading
             more = page.locator("#table4 tr.more")
-            if settings <= 17:
-                assert rows == means and more.count() == 0, "up to 17 settings every row is shown"
+            if more.count() == 0:
+                assert rows == means, "no line saying so: every row is shown"
             else:
                 hidden = int(re.match(r"\+(\d+) more settings", more.inner_text()).group(1))
                 assert rows + hidden == means and rows >= 15
                 assert "+16.00" in text(page, "#table4 tr.latest"), "the latest setting stays in view"
+            if settings <= 17:
+                assert more.count() == 0, "up to 17 settings every row is shown"
+            elif width / height > 1.7:
+                assert more.count() == 1, "33 settings do not all fit a 16:9 screen"
             graph, panel = page.locator("#graph4").bounding_box(), page.locator("#session").bounding_box()
             assert graph["height"] >= panel["height"] / 3, ("Graph 4 keeps a third of the panel at least", graph, panel)
             screenshot(page, f"campaign-{command.replace(' ', '-')}-{settings}x{trials}-{width}.png")

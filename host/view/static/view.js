@@ -200,7 +200,10 @@ function layoutSession() {
     if (fits()) break;
   }
   const at = Math.max(0, s.rows.findIndex((r) => r.setting_hz === latest));
-  for (let shown = s.rows.length - 1; shown >= 1 && !fits(); shown--) {
+  const rowHeight = s.rows.length ? (table.offsetHeight - table.rows[0].offsetHeight) / s.rows.length : 1;
+  // from an estimate (the rows that fit, less one for the line saying how many more), then row by row
+  const estimate = Math.floor((room - table.rows[0].offsetHeight) / rowHeight) - 1;
+  for (let shown = Math.min(s.rows.length - 1, Math.max(1, estimate)); shown >= 1 && !fits(); shown--) {
     const first = Math.min(Math.max(0, at - Math.floor(shown / 2)), s.rows.length - shown);
     fillTable(table, s.rows, latest, first, shown, s.name);
   }

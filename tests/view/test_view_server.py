@@ -1,8 +1,17 @@
 """The live view's server over real HTTP: read-only by construction, assets from the package, the hub coalescing for slow clients, `--view` refusals."""
 
+import hashlib
 import http.client
 import json
+import os
+import shutil
+import signal
 import socket
+import sqlite3
+import subprocess
+import sys
+import time
+from pathlib import Path
 
 import pytest
 from experiment_support import one_line_error, rig, xdg  # noqa: F401  (fixture)
@@ -182,3 +191,210 @@ def test_rig_view_of_a_session_that_is_not_there_is_one_line(xdg):
     rig("session", "import", "--essay", "essay")
     line = one_line_error(rig("view", "esay"), 2)
     assert "esay" in line
+
+
+@pytest.mark.parametrize("path", ["/", "/events", "/ws"])
+def test_a_websocket_upgrade_is_refused_with_404_and_the_connection_closed(served, path):
+    """A browser's WebSocket handshake, byte for byte: a clean 404 naming the event stream, the
+    connection closed by the server, and the server serving on as before."""
+    with socket.create_connection((served.server.host, served.server.port), timeout=5) as sock:
+        sock.sendall(
+            f"GET {path} HTTP/1.1\r\nHost: view\r\nUpgrade: websocket\r\nConnection: Upgrade\r\n"
+            "Sec-WebSocket-Key: dGhlIHNhbXBsZSBub25jZQ==\r\nSec-WebSocket-Version: 13\r\n\r\n".encode()
+        )
+        reply = b""
+        while chunk := sock.recv(4096):  # the server closes: recv returns b"" (a timeout would raise)
+            reply += chunk
+    head, _, body = reply.partition(b"\r\n\r\n")
+    assert head.startswith(b"HTTP/1.1 404 "), reply
+    assert b"connection: close" in head.lower()
+    assert body == b"no WebSocket here: the page's updates are server-sent events at /events\n"
+    assert request(served, "GET", "/")[0] == 200
+
+
+RIG = Path(sys.executable).with_name("rig")
+FIXTURES = Path(__file__).resolve().parents[1] / "experiment" / "fixtures"
+
+
+class RigView:
+    """`rig view ARGS --at 127.0.0.1:0` as its own process (`argv` may wrap it, e.g. in a namespace):
+    the URL it printed, its /api/state, and Ctrl-C at the end."""
+
+    def __init__(self, *args, argv=None):
+        command = [str(RIG), "view", *map(str, args), "--at", "127.0.0.1:0"]
+        self.proc = subprocess.Popen((argv or []) + command, stderr=subprocess.PIPE, text=True, start_new_session=True)
+        line = self.proc.stderr.readline()
+        assert line.startswith("live view: "), line + self.proc.stderr.read() if self.proc.poll() is not None else line
+        self.url = line.split()[2]
+
+    def state(self):
+        import urllib.request
+
+        return json.load(urllib.request.urlopen(self.url + "api/state", timeout=5))
+
+    def session(self, wanted, timeout_s=10.0):
+        """The page's campaign once `wanted(session)` holds."""
+        deadline = time.monotonic() + timeout_s
+        while True:
+            session = self.state().get("session")
+            if session is not None and wanted(session):
+                return session
+            assert time.monotonic() < deadline, f"the page never showed it; it shows {session}"
+            time.sleep(0.1)
+
+    def stop(self):
+        if self.proc.poll() is None:
+            os.killpg(self.proc.pid, signal.SIGINT)
+        code = self.proc.wait(timeout=15)
+        self.proc.stderr.close()
+        return code
+
+
+def digest(path):
+    return hashlib.sha256(path.read_bytes()).hexdigest()
+
+
+def a_copied_log(path):
+    """A shot log with a finished session, as a copy of one is: a single file (no WAL beside it)."""
+    assert rig("session", "import", "--essay", "essay", "--db", path).exit_code == 0
+    with sqlite3.connect(path) as db:
+        db.execute("PRAGMA journal_mode=DELETE")
+    return path
+
+
+def test_rig_view_reads_a_read_only_copy_of_the_log_and_leaves_it_byte_for_byte(xdg, tmp_path):
+    path = a_copied_log(tmp_path / "copy" / "shots.sqlite3")
+    path.chmod(0o444)
+    before = digest(path)
+    view = RigView("essay", "--db", path)
+    try:
+        session = view.session(lambda s: s["measured"] == 27)
+        assert len(session["rows"]) == 9 and len(session["shots"]) == 27
+    finally:
+        assert view.stop() == 0
+    assert digest(path) == before, "the page only reads: not a byte of the log changes"
+    assert sorted(p.name for p in path.parent.iterdir()) == ["shots.sqlite3"]
+
+
+@pytest.mark.skipif(shutil.which("unshare") is None, reason="needs unshare(1)")
+def test_rig_view_serves_a_log_on_a_read_only_mount(xdg, tmp_path):
+    folder = tmp_path / "ro"
+    path = a_copied_log(folder / "shots.sqlite3")
+    with sqlite3.connect(path) as db:
+        db.execute("PRAGMA journal_mode=WAL")  # the mode rig leaves a log in, with no -shm beside it
+    before = digest(path)
+    if subprocess.run(["unshare", "-rm", "true"], capture_output=True).returncode != 0:
+        pytest.skip("no unprivileged mount namespaces here")
+    # the mount is made in a namespace of its own, then `rig view` is exec'd there (the network is the test's)
+    wrap = ["unshare", "-rm", "sh", "-ec", f'mount --bind -o ro "{folder}" "{folder}"; exec "$@"', "sh"]
+    view = RigView("essay", "--db", path, argv=wrap)
+    try:
+        assert view.session(lambda s: s["measured"] == 27)["name"] == "essay"
+    finally:
+        assert view.stop() == 0
+    assert digest(path) == before
+    assert sorted(p.name for p in folder.iterdir()) == ["shots.sqlite3"]
+
+
+def test_rig_view_never_upgrades_an_older_log(xdg, tmp_path):
+    path = tmp_path / "old.sqlite3"
+    raw = sqlite3.connect(path)
+    raw.executescript((FIXTURES / "shotlog_v1.sql").read_text())
+    raw.close()
+    before = digest(path)
+    # its own process: a `rig view` that did not refuse would serve until stopped
+    result = subprocess.run(
+        [str(RIG), "view", "court-march", "--db", str(path), "--at", "127.0.0.1:0"],
+        capture_output=True,
+        text=True,
+        timeout=30,
+    )
+    assert result.returncode == 2 and result.stderr.count("\n") == 1, result.stderr
+    assert "schema v1" in result.stderr and "upgrades it" in result.stderr, result.stderr
+    assert digest(path) == before
+
+
+@pytest.mark.emulator
+def test_rig_view_follows_shots_that_another_process_logs(xdg, firmware_elf):
+    """`rig view court` in one process, `rig session run court` on the emulated rig in another:
+    each shot the second logs reaches the first's event stream within a second or two."""
+    from pty_operator import PtyOperator
+    from test_session_run import fire, results
+
+    from spinrig.host.emulator.harness import default_binary
+
+    if not default_binary().exists():
+        pytest.fail(f"{default_binary()} is missing: run `make emulator`")
+    assert rig("session", "new", "court", "--spins", "-10,10", "--trials", "2").exit_code == 0
+    view = RigView("court")
+    run = None
+    try:
+        host, port = view.url.split("//")[1].rstrip("/").split(":")
+        connection = http.client.HTTPConnection(host, int(port), timeout=10)
+        connection.request("GET", "/events")
+        stream = connection.getresponse()
+
+        def measured(n):
+            events = read_events(stream, lambda ev: any(e == "session" and d["measured"] == n for e, d in ev))
+            return next(d for e, d in reversed(events) if e == "session")
+
+        assert measured(0)["planned"] == 4
+        run = PtyOperator("--port", "emu://", "session", "run", "court")
+        for n, distance in ((1, "3.52"), (2, "3.40")):
+            fire(run)
+            results(run, distance)
+            logged_at = time.monotonic()
+            session = measured(n)
+            assert time.monotonic() - logged_at < 3.0, "the page follows the other process's log"
+            assert session["last"]["distance_m"] == float(distance) and session["last"]["status"] == "ok"
+        assert [d for _, d in session["shots"]] == [3.52, 3.40]
+        connection.close()
+    finally:
+        if run is not None:
+            run.close()
+        assert view.stop() == 0
+
+
+@pytest.mark.emulator
+def test_the_rig_view_variable_starts_the_view_as_the_option_does(xdg, firmware_elf):
+    """RIG_VIEW=127.0.0.1:0 and no --view: `rig monitor` serves the page and names its URL."""
+    import urllib.request
+
+    from pty_operator import PtyOperator
+
+    op = PtyOperator("--port", "emu://", "monitor", env={"RIG_VIEW": "127.0.0.1:0"})
+    try:
+        url = op.expect(r"live view: (http://127\.0\.0\.1:\d+/)").group(1)
+        deadline = time.monotonic() + 10
+        while (state := json.load(urllib.request.urlopen(url + "api/state", timeout=5))).get("link") is None:
+            assert time.monotonic() < deadline, state
+            time.sleep(0.1)
+        assert state["command"]["command"] == "rig monitor" and state["link"]["port"] == "emu://"
+        op.send("\x03")
+        assert op.wait() == 0
+    finally:
+        op.close()
+
+
+def test_a_bad_rig_view_variable_is_one_line_and_exit_2(xdg, monkeypatch):
+    monkeypatch.setenv("RIG_VIEW", "70000")
+    line = one_line_error(rig("--port", "loop://", "spin", "-10"), 2)
+    assert "70000" in line and "0..65535" in line
+
+
+def test_a_missing_browser_fails_the_browser_tests_naming_make_setup(tmp_path, monkeypatch):
+    from view_support import require_chromium
+
+    monkeypatch.setenv("PATH", str(tmp_path))  # no chromium on PATH either
+    with pytest.raises(pytest.fail.Exception) as failed:
+        require_chromium(str(tmp_path / "chromium"))
+    assert str(failed.value) == f"{tmp_path / 'chromium'} is missing: run `make setup` (it installs Debian's chromium)"
+
+
+def test_missing_view_libraries_fail_the_view_tests_naming_make_setup(monkeypatch):
+    from view_support import require_view_extra
+
+    monkeypatch.setitem(sys.modules, "uvicorn", None)
+    with pytest.raises(pytest.fail.Exception) as failed:
+        require_view_extra()
+    assert "uvicorn" in str(failed.value) and "make setup" in str(failed.value)

@@ -988,8 +988,9 @@ def view(options, name, address, sim_options, db):
     """Serve session NAME's Table 4 and Graph 4 in a browser from the shot log alone (no rig).
 
     The page follows the log as shots are added, so it works beside a `rig session run` of the
-    same session in another terminal. It only reads the log: a read-only copy will do, and the
-    file is never changed (an older log is not upgraded). Ctrl-C ends it.
+    same session in another terminal. It only reads the log: a read-only copy will do (an older
+    log is upgraded as by every command where it may be written, else read as it is). Ctrl-C
+    ends it.
 
     \b
     Examples:

@@ -105,7 +105,7 @@ class SessionWatcher:
 
     def _run(self):
         try:
-            with ShotLog(self.db_path, readonly=True) as shot_log:  # never writes, never upgrades
+            with ShotLog(self.db_path, readonly=True) as shot_log:  # never writes a row
                 session = shot_log.session(self.name)
                 curve = curve_payload(self.sim_options)
                 version = None

@@ -296,22 +296,37 @@ def test_rig_view_serves_a_log_on_a_read_only_mount(xdg, tmp_path):
     assert sorted(p.name for p in folder.iterdir()) == ["shots.sqlite3"]
 
 
-def test_rig_view_never_upgrades_an_older_log(xdg, tmp_path):
-    path = tmp_path / "old.sqlite3"
+def an_older_log(path):
+    path.parent.mkdir(parents=True, exist_ok=True)
     raw = sqlite3.connect(path)
     raw.executescript((FIXTURES / "shotlog_v1.sql").read_text())
     raw.close()
-    before = digest(path)
-    # its own process: a `rig view` that did not refuse would serve until stopped
-    result = subprocess.run(
-        [str(RIG), "view", "court-march", "--db", str(path), "--at", "127.0.0.1:0"],
-        capture_output=True,
-        text=True,
-        timeout=30,
-    )
-    assert result.returncode == 2 and result.stderr.count("\n") == 1, result.stderr
-    assert "schema v1" in result.stderr and "upgrades it" in result.stderr, result.stderr
-    assert digest(path) == before
+    return path
+
+
+def test_rig_view_reads_an_older_log_as_every_reader_does(xdg, tmp_path):
+    """Writable: upgraded in place, as `session list` would; on a read-only mount: read from an
+    upgraded copy in memory, the file left byte for byte."""
+    writable = an_older_log(tmp_path / "rw" / "shots.sqlite3")
+    view = RigView("court-march", "--db", writable)
+    try:
+        assert view.session(lambda s: s["name"] == "court-march")
+    finally:
+        assert view.stop() == 0
+    with sqlite3.connect(writable) as db:
+        assert db.execute("PRAGMA user_version").fetchone()[0] > 1
+    if shutil.which("unshare") is None or subprocess.run(["unshare", "-rm", "true"], capture_output=True).returncode:
+        pytest.skip("no unprivileged mount namespaces here for the read-only half")
+    folder = tmp_path / "ro"
+    frozen = an_older_log(folder / "shots.sqlite3")
+    before = digest(frozen)
+    wrap = ["unshare", "-rm", "sh", "-ec", f'mount --bind -o ro "{folder}" "{folder}"; exec "$@"', "sh"]
+    view = RigView("court-march", "--db", frozen, argv=wrap)
+    try:
+        assert view.session(lambda s: s["name"] == "court-march")
+    finally:
+        assert view.stop() == 0
+    assert digest(frozen) == before and sorted(p.name for p in folder.iterdir()) == ["shots.sqlite3"]
 
 
 @pytest.mark.emulator

@@ -386,3 +386,61 @@ def test_a_firing_record_that_cannot_be_written_fires_nothing(xdg, firmware_elf,
         assert valve["rises"] == 0, "FIRE went out without its record"
     assert reader.execute("SELECT COUNT(*) FROM shots").fetchone() == (0,)
     assert "Traceback" not in op.text and "internal error" not in op.text
+
+
+
+def test_ctrl_c_while_the_motors_run_stops_them_and_keeps_every_fired_shot(campaign):
+    op = run_session("--keep-spinning")  # the motors run on while the results are typed
+    try:
+        fire(op)
+        results(op, "3.41")
+        fire(op)
+        op.send("3.3\x03")  # Ctrl-C typed at the terminal, a fired shot not yet measured
+        code = op.wait()
+    finally:
+        op.close()
+    assert code == 130, op.text
+    assert op.text.strip().splitlines()[-1] == "rig: interrupted: motors stopped", op.text
+    assert op.text.count("interrupted") == 1, op.text
+    assert [(s.setting_hz, s.trial, s.status, s.distance_m) for s in shots()] == [
+        (-10, 1, "ok", 3.41),
+        (-10, 2, "pending", None),
+    ], "every ball that flew is in the log"
+
+
+def test_ctrl_c_at_the_manual_valve_prompt_leaves_the_firing_for_the_next_run(campaign):
+    """FIRE is out and the valve window open: only the operator knows whether the ball flew, so the
+    firing record stays `firing` and the next run asks, as after a kill -9 in the fire window."""
+    op = run_session()
+    try:
+        op.expect(r"Enter = spin up")
+        op.send("\r")
+        op.expect(r"READY at [+-]\d+ Hz: f or Enter = fire")
+        op.send("f")
+        op.expect(r"press y to fire")
+        op.send("y")
+        op.expect(r"OPEN THE VALVE NOW")
+        op.send("\x03")
+        code = op.wait()
+    finally:
+        op.close()
+    assert code == 130, op.text
+    assert op.text.strip().splitlines()[-1] == "rig: interrupted: motors stopped", op.text
+    assert [(s.setting_hz, s.trial, s.status) for s in shots()] == [(-10, 1, "firing")]
+    op = run_session()
+    try:
+        op.expect(r"this slot was being fired at .* when the run ended")
+        op.expect(r"did the ball fly\?")
+        op.send("n")
+        op.expect(r"kept as not fired; -10 Hz trial 1 again")
+        fire(op)
+        results(op, "3.44")
+        op.expect(r"Enter = spin up")
+        op.send("q")
+        assert op.wait() == 0
+    finally:
+        op.close()
+    assert [(s.setting_hz, s.trial, s.status, s.distance_m) for s in shots()] == [
+        (-10, 1, "not_fired", None),
+        (-10, 1, "ok", 3.44),
+    ]

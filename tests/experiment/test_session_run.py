@@ -388,7 +388,6 @@ def test_a_firing_record_that_cannot_be_written_fires_nothing(xdg, firmware_elf,
     assert "Traceback" not in op.text and "internal error" not in op.text
 
 
-
 def test_ctrl_c_while_the_motors_run_stops_them_and_keeps_every_fired_shot(campaign):
     op = run_session("--keep-spinning")  # the motors run on while the results are typed
     try:

@@ -241,10 +241,12 @@ class RigConnection:
         return hello
 
     def _hold(self):
-        """Name this process in the port's lock file, reachable there by `rig stop --emergency`."""
-        from spinrig.host.device.holder import PortHolder, shareable
+        """Name this process in the port's lock file, reachable there by `rig stop --emergency`
+        (a device path) and holding what a kill -9 would leave changed in the running config
+        (every port whose rig keeps it: a network port too)."""
+        from spinrig.host.device.holder import PortHolder, keeps_running_config, shareable
 
-        if shareable(self.url):
+        if shareable(self.url) or keeps_running_config(self.url):
             try:
                 self.holder = PortHolder(self.url, self._client.estop).start()
             except OSError as exc:  # no runtime dir: the E-stop from elsewhere then needs the port

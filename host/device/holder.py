@@ -9,7 +9,10 @@ on every OS (no POSIX-only signal); a lock file left by a killed holder names no
 
 The file also carries what the holder must put back in the rig's running config when it ends
 (`rig tune` raises the telemetry rate): a holder killed -9 cannot, so the next `rig` on that
-port finds the note in the file it takes over and restores the value.
+port finds the note in the file it takes over and restores the value. That note is kept for a
+network port too (socket://, rfc2217://: the board behind it is not reset when it is opened
+again), whose file is named after the URL; only emu:// has none (each opening starts a new
+emulated rig from its EEPROM).
 """
 
 import getpass
@@ -37,8 +40,9 @@ def holders_dir() -> Path:
 
 
 def holder_file(device: str) -> Path:
-    """The lock file of one port: named after the port's real path (a symlink names the same)."""
-    real = os.path.realpath(device)
+    """The lock file of one port: named after the port's real path (a symlink names the same),
+    or after the URL itself (a URL is no path: the folder it is given in changes nothing)."""
+    real = device if "://" in device else os.path.realpath(device)
     stem = "".join(c if c.isalnum() else "_" for c in real).strip("_")[-40:]
     digest = hashlib.sha1(real.encode()).hexdigest()[:8]
     return holders_dir() / f"{stem}-{digest}.holder"
@@ -47,6 +51,12 @@ def holder_file(device: str) -> Path:
 def shareable(url: str) -> bool:
     """A port another process could open: a device path, not a URL (emu:// owns its own rig)."""
     return "://" not in url
+
+
+def keeps_running_config(url: str) -> bool:
+    """Whether the rig behind `url` may keep its running config until the next `rig` opens it:
+    every port but emu://, whose opening starts a new emulated rig (reset, config from EEPROM)."""
+    return not url.lower().startswith("emu://")
 
 
 class PortHolder:

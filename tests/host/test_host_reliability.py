@@ -222,6 +222,72 @@ def test_kill_9_during_tune_leaves_the_telemetry_rate_to_be_restored_by_the_next
     assert "restored tel_ms" in after.stderr
 
 
+class NetworkSerialPort:
+    """The emulated rig's pty served on a loopback TCP port, as ser2net serves a board: one
+    connection at a time, the board not reset when a client connects (socket://127.0.0.1:PORT)."""
+
+    def __init__(self, pty_path):
+        import socket
+        import threading
+
+        self.pty_path = pty_path
+        self.server = socket.create_server(("127.0.0.1", 0))
+        self.url = f"socket://127.0.0.1:{self.server.getsockname()[1]}"
+        threading.Thread(target=self._serve, daemon=True).start()
+
+    def _serve(self):
+        import select
+        import tty
+
+        while True:
+            try:
+                connection, _ = self.server.accept()
+            except OSError:  # closed: the test is over
+                return
+            line = os.open(self.pty_path, os.O_RDWR | os.O_NOCTTY)
+            tty.setraw(line)
+            try:
+                while True:
+                    ready, _, _ = select.select([connection, line], [], [])
+                    if connection in ready:
+                        data = connection.recv(4096)
+                        if not data:
+                            break  # the client went (or was killed)
+                        os.write(line, data)
+                    if line in ready:
+                        connection.sendall(os.read(line, 4096))
+            except OSError:
+                pass
+            finally:
+                connection.close()
+                os.close(line)
+
+    def close(self):
+        self.server.close()
+
+
+def test_kill_9_during_tune_on_a_network_port_leaves_the_telemetry_rate_to_be_restored(emulated_rig, tmp_path):
+    emu = emulated_rig()
+    network = NetworkSerialPort(emu.port)
+    env = rig_environment(tmp_path)
+    get = rig_command("--json", "--port", network.url, "config", "get", "tel_ms")
+    try:
+        before = json.loads(subprocess.run(get, env=env, capture_output=True, text=True, check=True).stdout)
+        proc = spawn_rig(tmp_path, "--port", network.url, "tune", "--levels", "250,450")
+        try:
+            wait_for_tune_motion(emu)
+            proc.kill()
+            proc.wait()
+        finally:
+            proc.kill()
+        after = subprocess.run(get, env=env, capture_output=True, text=True)
+    finally:
+        network.close()
+    assert after.returncode == 0, after.stderr
+    assert json.loads(after.stdout) == before, "tune's telemetry rate stayed in the running config"
+    assert f"rig: restored tel_ms = {before['value']}" in after.stderr
+
+
 def test_hold_notices_another_host_e_stopped_and_cleared_the_rig(emulated_rig, tmp_path):
     from spinrig.protocol import encode, request
 
@@ -263,3 +329,35 @@ def test_clear_says_the_real_state_of_a_spinning_rig(rig, emulated_rig):
 
 def test_emulator_speed_nan_is_bad_input(rig):
     assert "finite" in one_line(rig("emulator", "--speed", "nan"), 2)
+
+
+def test_a_url_port_names_the_same_holder_file_from_any_folder(tmp_path, monkeypatch):
+    from spinrig.host.device.holder import holder_file, keeps_running_config
+
+    url = "socket://127.0.0.1:7000"
+    here = holder_file(url)
+    monkeypatch.chdir(tmp_path)
+    assert holder_file(url) == here, "a URL is not a path relative to the current folder"
+    assert keeps_running_config(url) and keeps_running_config("rfc2217://rig.lab:4000")
+    assert not keeps_running_config("emu://?speed=1"), "each emu:// opening starts a new emulated rig"
+
+
+def test_kill_9_during_tune_on_emu_leaves_nothing_to_restore(tmp_path):
+    env = rig_environment(tmp_path)
+    get = rig_command("--json", "--port", "emu://", "config", "get", "tel_ms")
+    before = json.loads(subprocess.run(get, env=env, capture_output=True, text=True, check=True).stdout)
+    proc = spawn_rig(tmp_path, "--port", "emu://", "tune", "--levels", "250,450")
+    try:
+        seen = ""
+        while "level 1/4" not in seen:  # tune's own telemetry rate is in force
+            char = proc.stderr.read(1)
+            assert char, f"tune ended before it drove the motors: {seen}"
+            seen += char
+        proc.kill()
+        proc.wait()
+    finally:
+        proc.kill()
+    after = subprocess.run(get, env=env, capture_output=True, text=True)
+    assert after.returncode == 0, after.stderr
+    assert json.loads(after.stdout) == before, "a new emulated rig starts from its EEPROM"
+    assert "restored" not in after.stderr

@@ -7,15 +7,17 @@ import click
 
 import spinrig.host.device.tuning as tuning
 from spinrig.host.base.errors import BadInput, DeviceFault
-from spinrig.host.base.units import mhz_to_hz
+from spinrig.host.base.units import mhz_to_hz, ms_to_s
 from spinrig.host.cli.main import json_option, pass_options
 from spinrig.host.cli.output import Progress, emit_json, table
 from spinrig.host.cli.params import DutyList, Seconds
 from spinrig.host.device.spinning import latched_problem
+from spinrig.protocol import CONFIG
 
 MOTORS = ("a", "b")
 DIRECTIONS = (("fwd", 1), ("rev", -1))
-TUNE_TEL_S = 0.02  # telemetry period while measuring (restored afterwards)
+# telemetry period while measuring (restored afterwards): the fastest tel_ms allows (20 ms)
+TUNE_TEL_S = ms_to_s(CONFIG["tel_ms"].min_nonzero)
 REST_HZ = 0.3  # "stopped enough" before a step from rest
 REST_WAIT_S = 6.0
 SPEED_MARGIN = 0.85  # stay below this fraction of max_mhz (OVERSPEED fault)

@@ -78,3 +78,13 @@ def test_weighted_pi_lets_the_integrator_make_up_the_setpoint_weight():
 def test_steady_mean_uses_the_tail():
     values = [0, 0, 0, 0, 5, 5, 5, 5]
     assert tuning.steady_mean(values, tail_fraction=0.5) == (5.0, 0.0)
+
+
+def test_tune_measures_at_the_fastest_telemetry_the_protocol_tables_allow():
+    from spinrig.host.base.units import s_to_ms
+    from spinrig.host.cli.tune import TUNE_TEL_S
+    from spinrig.protocol import CONFIG
+
+    tel_ms = CONFIG["tel_ms"]
+    assert tel_ms.allows(s_to_ms(TUNE_TEL_S)) and not tel_ms.allows(s_to_ms(TUNE_TEL_S) - 1)
+    assert TUNE_TEL_S == 0.02  # the fit's sample time, as the gains were tuned with

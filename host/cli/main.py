@@ -107,6 +107,60 @@ class RigGroup(LazyGroup):
         """`main(argv)`: run like the `rig` command and return its exit code (never exits)."""
         return self.main(argv, prog_name="rig", standalone_mode=False)
 
+    def parse_args(self, ctx, args):
+        given = list(args)  # click's parser consumes the list it is handed
+        try:
+            return super().parse_args(ctx, args)
+        except click.NoSuchOption as exc:
+            hint = misplaced_option_hint(self, ctx, exc.option_name, given)
+            if hint is None:
+                raise
+            raise MisplacedOption(hint) from None
+
+
+class MisplacedOption(click.ClickException):
+    """A command's option put before the command (`rig --db FILE session list`): one line saying
+    where it goes, exit 2 like every usage error."""
+
+    exit_code = exitcodes.USAGE
+
+
+def misplaced_option_hint(group, ctx, name, args):
+    """For an option `rig` does not have but the command named later in `args` has: where it goes
+    and the command line with it there (the reverse of the global options taken after a command)."""
+    import shlex
+
+    if name not in args and not any(a.startswith(name + "=") for a in args):
+        return None
+    at = next(i for i, a in enumerate(args) if a == name or a.startswith(name + "="))
+    path, command, rest, option = [], group, args[:at], None
+    for word in args[at + 1 :]:  # the command (and subcommand) named after it, its value skipped
+        sub = command.get_command(ctx, word) if isinstance(command, click.Group) else None
+        if sub is None:
+            continue
+        path.append(word)
+        command = sub
+        found = next((p for p in command.params if isinstance(p, click.Option) and name in p.opts), None)
+        if found is not None:
+            option = found
+        if not isinstance(command, click.Group):
+            break
+    where = " ".join(["rig", *path])
+    if option is None and path and isinstance(command, click.Group):  # `rig --db X session`
+        under = [command.get_command(ctx, n) for n in command.list_commands(ctx)]
+        options = [p for c in under if c is not None for p in c.params if isinstance(p, click.Option)]
+        option = next((p for p in options if name in p.opts), None)
+        if option is not None:
+            return f"{name} is an option of the `{where}` commands: `{where} COMMAND {name} ...`"
+    if option is None:
+        return None
+    moved, tail = [args[at]], args[at + 1 :]
+    if "=" not in args[at] and not option.is_flag and not option.count and tail:
+        moved.append(tail[0])  # the option's value
+        tail = tail[1:]
+    fixed = " ".join(["rig", *map(shlex.quote, [*rest, *tail, *moved])])
+    return f"{name} is an option of `{where}`: put it after the command, `{fixed}`"
+
 
 def _reader_gone():
     """stdout's reader left (`rig table | head -1`): stop quietly with 128 + SIGPIPE, as other tools do."""

@@ -417,3 +417,34 @@ def test_config_get_json_tells_the_rule_of_tel_ms(rig, scripted):
     assert (doc["min"], doc["min_nonzero"], doc["max"], doc["values"]) == (0, 20, 5000, None)
     shown = rig("--port", peer.path, "config", "get", "tel_ms").stdout
     assert shown.strip() == "tel_ms = 100 ms  (range 0 or 20..5000, default 100)"
+
+
+@pytest.mark.parametrize(
+    "args,line",
+    [
+        (
+            ["--db", "x.sqlite", "session", "list"],
+            "rig: --db is an option of `rig session list`: put it after the command, `rig session list --db x.sqlite`",
+        ),
+        (
+            ["--json", "--db=my log.sqlite", "session", "show", "sweep"],
+            "rig: --db is an option of `rig session show`: put it after the command, "
+            "`rig --json session show sweep '--db=my log.sqlite'`",
+        ),
+        (
+            ["--yes", "tune", "--levels", "200,300"],
+            "rig: --yes is an option of `rig tune`: put it after the command, `rig tune --levels 200,300 --yes`",
+        ),
+        (
+            ["--db", "x", "session"],
+            "rig: --db is an option of the `rig session` commands: `rig session COMMAND --db ...`",
+        ),
+        (["--nosuch", "session", "list"], "No such option '--nosuch'"),  # no command has it: click's own line
+    ],
+)
+def test_a_command_option_put_before_the_command_says_where_it_goes(rig, tmp_path, monkeypatch, args, line):
+    monkeypatch.chdir(tmp_path)
+    result = rig(*args)
+    assert result.exit_code == errors.USAGE
+    assert (one_line(result.stderr) == line or line in result.stderr) and result.stdout == ""
+    assert list(tmp_path.iterdir()) == [], "nothing written"

@@ -145,6 +145,36 @@ PORT = PortType()
 BAUD = BaudType()
 
 
+class RulerLength(click.ParamType):
+    """The distance between two ruler marks in the tool's distance notation: 3, 3,0, 300cm, 3000mm
+    (`rig measure video --ruler-m`, a session's --video-ruler-m, the px:P/ruler:R entries' --ruler-m)."""
+
+    name = "METRES"
+    LOW_M, HIGH_M = 0.01, 20.0
+
+    def convert(self, value, param, ctx):
+        if isinstance(value, float):
+            return value
+        from spinrig.host.experiment.measure import EntryError, parse_distance
+
+        text = str(value).strip()
+        try:
+            metres = None if text.lower().startswith("px:") else parse_distance(text)
+        except EntryError:
+            metres = None
+        if metres is None or not (self.LOW_M <= metres <= self.HIGH_M):
+            self.fail(
+                f"{text!r}: give the distance between the two marks, {self.LOW_M * 100:g} cm to {self.HIGH_M:g} m, "
+                "in m or with its unit (3, 3,0, 300cm, 3000mm)",
+                param,
+                ctx,
+            )
+        return metres
+
+
+RULER_LENGTH = RulerLength()
+
+
 class SignedArgsCommand(click.Command):
     """A command whose positional arguments may be negative numbers: `rig predict -10`.
 

@@ -12,7 +12,7 @@ from spinrig.host.base.text import shown as visible
 from spinrig.host.cli.exitcodes import simulation_errors
 from spinrig.host.cli.main import json_flag, pass_options
 from spinrig.host.cli.output import emit_json, plural, table, wrap, write_output, write_plot
-from spinrig.host.cli.params import NEW_SESSION, SESSION, FiniteRange, OutputFile, Seconds, db_option
+from spinrig.host.cli.params import NEW_SESSION, RULER_LENGTH, SESSION, FiniteRange, OutputFile, Seconds, db_option
 from spinrig.host.cli.sim_options import ASSIGNMENT, PROFILE, NewProfileName, SpinList, model_options
 from spinrig.host.cli.video import analysis_options, video_options
 from spinrig.host.cli.view import ViewAddress, live_view, view_option
@@ -65,7 +65,6 @@ FRAMES = FiniteRange(min=0.1, max=1e6)
 FPS = FiniteRange(min=1, max=1e7)
 PIXELS = FiniteRange(min=0, max=1e7)
 RULER_PIXELS = FiniteRange(min=0.1, max=1e7)
-RULER_M = FiniteRange(min=1e-4, max=100)
 
 
 # ------------------------------------------------------------------------------ session group
@@ -158,10 +157,10 @@ def session_new(options, name, spins, trials, order, seed, note, db):
 )
 @click.option(
     "--ruler-m",
-    type=RULER_M,
+    type=RULER_LENGTH,
     default=measurement.DEFAULT_RULER_M,
     show_default=True,
-    help="Length of the ruler mark behind px:P/ruler:R distance entries.",
+    help="Length of the ruler mark behind px:P/ruler:R distance entries: 0.1, 10cm, 100mm.",
 )
 @click.option(
     "--first-bounce/--no-first-bounce",
@@ -578,10 +577,10 @@ def measure_spin(options, frames, fps, per, backspin):
 )
 @click.option(
     "--ruler-m",
-    type=RULER_M,
+    type=RULER_LENGTH,
     default=measurement.DEFAULT_RULER_M,
     show_default=True,
-    help="The real length of that reference mark, in m.",
+    help="The real length of that reference mark: 0.2, 20cm, 200mm.",
 )
 @pass_options
 def measure_distance(options, pixels, ruler_pixels, ruler_m):

@@ -6,7 +6,7 @@ import click
 
 from spinrig.host.cli.main import json_flag, pass_options
 from spinrig.host.cli.output import emit_json
-from spinrig.host.cli.params import OutputFile
+from spinrig.host.cli.params import RULER_LENGTH, OutputFile
 
 
 class Numbers(click.ParamType):
@@ -27,35 +27,6 @@ class Numbers(click.ParamType):
         if len(numbers) != self.count or not all(abs(n) < float("inf") for n in numbers):
             self.fail(f"{value!r}: give {self.count} numbers separated by commas ({self.name})", param, ctx)
         return numbers
-
-
-class RulerLength(click.ParamType):
-    """The distance between two ruler marks in the tool's distance notation: 3, 3,0, 300cm, 3000mm."""
-
-    name = "METRES"
-    LOW_M, HIGH_M = 0.01, 20.0
-
-    def convert(self, value, param, ctx):
-        if isinstance(value, float):
-            return value
-        from spinrig.host.experiment.measure import EntryError, parse_distance
-
-        text = str(value).strip()
-        try:
-            metres = None if text.lower().startswith("px:") else parse_distance(text)
-        except EntryError:
-            metres = None
-        if metres is None or not (self.LOW_M <= metres <= self.HIGH_M):
-            self.fail(
-                f"{text!r}: give the distance between the two marks, {self.LOW_M * 100:g} cm to {self.HIGH_M:g} m, "
-                "in m or with its unit (3, 3,0, 300cm, 3000mm)",
-                param,
-                ctx,
-            )
-        return metres
-
-
-RULER_LENGTH = RulerLength()
 
 
 @click.command("video")

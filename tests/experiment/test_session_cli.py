@@ -249,6 +249,18 @@ def test_measure_distance_scales_pixels_by_the_ruler(xdg):
     assert "--frames" in one_line_error(rig("measure", "spin", "--frames", "-3"), 2)
 
 
+@pytest.mark.parametrize("ruler", ["0.2", "0,2", "20cm", "200mm", "0.2m"])
+def test_measure_distance_takes_the_ruler_length_in_the_distance_notation(xdg, ruler):
+    answer = rig_json("--json", "measure", "distance", "--pixels", "1490", "--ruler-pixels", "90", "--ruler-m", ruler)
+    assert answer["ruler_m"] == pytest.approx(0.2) and answer["distance_m"] == pytest.approx(3.3111, abs=1e-4)
+
+
+@pytest.mark.parametrize("ruler", ["5mm", "21m", "-0.2", "px:1/ruler:2", "20 furlongs"])
+def test_measure_distance_refuses_a_ruler_length_out_of_bounds_in_one_line(xdg, ruler):
+    line = one_line_error(rig("measure", "distance", "--pixels", "1490", "--ruler-pixels", "90", "--ruler-m", ruler), 2)
+    assert "--ruler-m" in line and "1 cm to 20 m" in line
+
+
 def test_a_second_run_of_the_same_session_is_refused_while_one_holds_it(xdg):
     from spinrig.host.experiment.campaign import run_lock
     from spinrig.host.experiment.shotlog import default_db_path

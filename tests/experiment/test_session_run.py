@@ -253,6 +253,33 @@ def test_quit_and_ctrl_c_keep_a_fired_shot_for_the_next_run(campaign):
     assert [s.status for s in shots()] == ["pending"]
 
 
+def test_px_entries_scale_by_a_ruler_m_given_in_the_distance_notation(campaign):
+    import subprocess
+
+    from pty_operator import RIG
+
+    answers = "\n".join(["", "f", "y", "", "px:1490/ruler:90", "", "", "q"]) + "\n"
+    done = subprocess.run(
+        [RIG, "--port", "emu://", "session", "run", "court", "--ruler-m", "20cm"],
+        input=answers,
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
+    assert done.returncode == 0, done.stderr
+    assert "= 3.311 m" in done.stderr
+    assert [(s.distance_m, s.entry) for s in shots("ok")] == [(pytest.approx(3.3111, abs=1e-4), "px:1490/ruler:90")]
+    refused = subprocess.run(
+        [RIG, "--port", "emu://", "session", "run", "court", "--ruler-m", "3 furlongs"],
+        capture_output=True,
+        text=True,
+        timeout=60,
+    )
+    assert refused.returncode == 2 and len(refused.stderr.strip().splitlines()) == 1, refused.stderr
+    assert "--ruler-m" in refused.stderr and "1 cm to 20 m" in refused.stderr
+    assert len(shots()) == 1, "a refused option fires nothing"
+
+
 def test_piped_answers_work_without_a_terminal_and_keep_spinning_leaves_the_motors_on(campaign):
     import subprocess
 

@@ -366,6 +366,29 @@ def test_the_api_gives_plain_objects_that_outlive_the_log(essay):
     assert rows[0].residual_m == pytest.approx(rows[0].distance_m - rows[0].predicted_m)
 
 
+def test_the_shots_dataframe_holds_the_measured_shots_with_the_export_columns_but_session(xdg, tmp_path):
+    from spinrig.host.experiment import api
+
+    plan = tmp_path / "mixed.csv"
+    plan.write_text(
+        "setting_hz,trial,distance_m,status,note\n4,1,3.3,ok,\n4,2,,skipped,skipped\n-4,1,,pending,\n-4,2,3.1,ok,\n"
+    )
+    assert rig("session", "import", plan, "--name", "mixed").exit_code == 0
+    exported = rig("session", "export", "mixed", "--csv", "-")
+    assert exported.exit_code == 0, exported.stderr
+    export = list(csv.DictReader(io.StringIO(exported.stdout)))
+    with api.open_log() as log:
+        frame = log.dataframe("mixed")
+        ids = [s.id for s in log.shots("mixed")]
+    header = list(export[0])
+    assert list(frame.columns) == ["id"] + [c for c in header if c != "session"], "as host/EXPERIMENT.md says"
+    assert [r["status"] for r in export] == ["ok", "skipped", "pending", "ok"]
+    assert list(frame["status"]) == ["ok", "ok"] and list(frame["id"]) == ids, "the measured shots only"
+    assert list(frame["distance_m"]) == [3.3, 3.1]
+    doc = " ".join((ROOT / "host" / "EXPERIMENT.md").read_text().split())
+    assert "the columns of `rig session export --csv` but `session`, and the record's `id`" in doc
+
+
 # ---------------------------------------------------------------------------------- 13
 
 

@@ -55,8 +55,9 @@ def shareable(url: str) -> bool:
 
 def keeps_running_config(url: str) -> bool:
     """Whether the rig behind `url` may keep its running config until the next `rig` opens it:
-    every port but emu://, whose opening starts a new emulated rig (reset, config from EEPROM)."""
-    return not url.lower().startswith("emu://")
+    every port but emu://, whose opening starts a new emulated rig (reset, config from EEPROM),
+    and pyserial's loop:// (no rig behind it)."""
+    return not url.lower().startswith(("emu://", "loop://"))
 
 
 class PortHolder:

@@ -340,6 +340,7 @@ def test_a_url_port_names_the_same_holder_file_from_any_folder(tmp_path, monkeyp
     assert holder_file(url) == here, "a URL is not a path relative to the current folder"
     assert keeps_running_config(url) and keeps_running_config("rfc2217://rig.lab:4000")
     assert not keeps_running_config("emu://?speed=1"), "each emu:// opening starts a new emulated rig"
+    assert not keeps_running_config("loop://")
 
 
 def test_kill_9_during_tune_on_emu_leaves_nothing_to_restore(tmp_path):

@@ -142,7 +142,7 @@ def misplaced_option_hint(group, ctx, name, args):
         command = sub
         found = next((p for p in command.params if isinstance(p, click.Option) and name in p.opts), None)
         if found is not None:
-            option = found
+            option, owner = found, " ".join(["rig", *path])
         if not isinstance(command, click.Group):
             break
     where = " ".join(["rig", *path])
@@ -159,7 +159,7 @@ def misplaced_option_hint(group, ctx, name, args):
         moved.append(tail[0])  # the option's value
         tail = tail[1:]
     fixed = " ".join(["rig", *map(shlex.quote, [*rest, *tail, *moved])])
-    return f"{name} is an option of `{where}`: put it after the command, `{fixed}`"
+    return f"{name} is an option of `{owner}`: put it after the command, `{fixed}`"
 
 
 def _reader_gone():

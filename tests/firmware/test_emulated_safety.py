@@ -50,18 +50,23 @@ def test_fire_pulses_the_valve_for_valve_ms(rig):
     assert probe["last_high_s"] == pytest.approx(0.150, abs=0.002)
 
 
+# long enough that the interrupt, sent after_s into it, lands inside it however slowly a loaded
+# host gets its bytes out (the rig runs in real time)
+VALVE_PULSE_S = 1.0
+
+
 def fire_interrupted(rig, interrupt, after_s=0.05):
-    """FIRE with a 150 ms pulse on the valve probe, `interrupt()` after_s into it; returns the
-    valve's (rise, fall) and the traced events, all in sim time."""
+    """FIRE with a VALVE_PULSE_S pulse on the valve probe, `interrupt()` after_s into it; returns
+    the valve's (rise, fall) and the traced events, all in sim time."""
     rig.client.config_set("valve_pin", VALVE_PIN)
-    rig.client.config_set("valve_ms", 150)
+    rig.client.config_set("valve_ms", round(VALVE_PULSE_S * 1000))
     assert rig.spin_ready(10.0) is not None
     rig.client.arm()
     rig.emu.trace(True)
     rig.client.fire()
     rig.emu.wait_sim(after_s)
     interrupt()
-    rig.emu.wait_sim(0.3)
+    rig.emu.wait_sim(VALVE_PULSE_S + 0.2)
     rig.emu.trace(False)
     events = rig.emu.drain_events()
     edges = [(e["t"], e["level"]) for e in events if e["ev"] == "gpio" and e["pin"] == VALVE_PIN]
@@ -78,7 +83,7 @@ def test_stop_during_fire_lets_the_valve_pulse_end_on_time(rig):
     rise, fall, events = fire_interrupted(rig, rig.client.stop)
     stop_at = received_at(events, b",STOP*")
     assert rise < stop_at < fall
-    assert fall - rise == pytest.approx(0.150, abs=0.002)
+    assert fall - rise == pytest.approx(VALVE_PULSE_S, abs=0.002)
     ramp = [e["duty"] for e in events if e["ev"] == "duty" and e["motor"] == "a" and e["t"] > stop_at]
     assert ramp[-1] == 0 and len(ramp) >= 5 and ramp == sorted(ramp, reverse=True), "ramped down, not cut"
     assert rig.client.status().state == "IDLE"

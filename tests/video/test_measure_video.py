@@ -8,7 +8,7 @@ import subprocess
 import sys
 
 import pytest
-from conftest import ruler_args
+from conftest import SMALL, ruler_args
 
 sys.path.insert(0, os.path.join(os.path.dirname(__file__), "..", "experiment"))
 from experiment_support import one_line_error, rig  # noqa: E402
@@ -323,7 +323,6 @@ def test_ruler_length_takes_the_tools_distance_notation(clip):
 
 
 def test_a_clip_starting_mid_flight_measures_from_the_first_frame_with_a_frames_flight_of_uncertainty(clip):
-    from conftest import SMALL
     from render import Shot, _flights, _state
 
     recipe = dict(spin_hz=-9.0, fit_until_m=3.7, rest_s=-0.05)  # released 12 frames before the clip starts

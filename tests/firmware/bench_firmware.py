@@ -30,6 +30,7 @@ from spinrig.host.emulator.harness import default_elf  # noqa: E402
 
 TARGET_HZ = 10.0
 PINGS = 60
+BENCH_LEASE = 1  # a token that holds no lease: the PING is answered and renews nothing
 BITS_PER_BYTE = 10  # 8N1
 
 
@@ -122,7 +123,7 @@ def ack_latency(rig: EmulatedRig) -> float:
         port.reset_input_buffer()
         decoder = P.FrameDecoder()
         for seq in range(PINGS):
-            frame = P.encode(P.request("PING", seq))
+            frame = P.encode(P.request("PING", seq, lease=BENCH_LEASE))
             start = time.perf_counter()
             port.write(frame)
             reply = None

@@ -25,6 +25,9 @@ CONTACT_TIME_S = DEFAULTS["contact_time"]  # gravity's share of the normal impul
 ORIGIN_REST_PX = 0.1  # the resting ball's centroid, averaged over its whole silhouette
 ORIGIN_GIVEN_PX = 0.5  # a clicked --origin
 ORIGIN_SEEN_PX = 2.0  # a moving ball's fitted place (and, on top, a frame's flight for the release)
+# the first flight's rms distance from its fitted curve beyond which it holds a bounce (a good track: 0.3-0.4 px)
+SMOOTH_FLIGHT_PX = 1.5
+SMOOTH_FLIGHT_RADII = 0.3
 ROLLING_SLIP_MPS = 0.1  # slower slip after a bounce: the ball reached rolling, friction is a lower bound
 
 
@@ -95,7 +98,7 @@ def _calibration(ruler, ruler_m, scale, radius_px, warnings):
 
 
 def _launch(t, u, v, t_first, t_end, period):
-    """(t0, (u', v') px/s at t0, (u poly, v poly in t - t0, t0, last time)): the release.
+    """(t0, (u', v') px/s at t0, (u poly, v poly in t - t0, t0, last time), rms residual px): the release.
 
     Cubics in time through the whole first flight (drag and lift bend it slowly) that both pass
     through the origin at the same release time, the time that fits best.
@@ -114,10 +117,11 @@ def _launch(t, u, v, t_first, t_end, period):
 
     best = minimize_scalar(lambda t0: solve(t0)[2], bounds=(t_first - 3.0 * period, ts[0]), method="bounded")
     t0 = float(best.x)
-    cu, cv, _ = solve(t0)
+    cu, cv, ssr = solve(t0)
+    rms = math.sqrt(ssr / len(ts))
     # as polynomials in (t - t0), highest power first, for drawing
     pu, pv = np.r_[cu[::-1], 0.0], np.r_[cv[::-1], 0.0]
-    return t0, (cu[0], cv[0]), (pu, pv, t0, ts[-1])
+    return t0, (cu[0], cv[0]), (pu, pv, t0, ts[-1]), rms
 
 
 def _moving_origin(t, u, v, t_bounce, first_seen, period):
@@ -288,19 +292,46 @@ def _analyse(path, *, fps, ruler, ruler_m, scale, origin) -> VideoResult:
             )
         else:
             warnings.append("the ball was not seen at rest in the launcher: distances are from where it was first seen")
-    fits = []
+    fits, lost = [], []
     lo = t_first + 0.5 * period
     for n, j in enumerate(found[:2]):
         hi = 0.5 * (t[j] + t[found[n + 1]]) if n + 1 < len(found) else math.inf
-        fits.append(bounce_fit.fit(t, u, v, j, lo, hi))
+        gap = bounce_fit.gap_periods(t, j)
+        if gap > bounce_fit.MAX_GAP_PERIODS:
+            fits.append(None)
+            lost.append((n + 1, gap))
+        else:
+            fits.append(bounce_fit.fit(t, u, v, j, lo, hi))
         lo = 0.5 * (t[j] + t[found[n + 1]]) if n + 1 < len(found) else lo
     while len(fits) < 2:
         fits.append(None)
+    # each contact's time: fitted, else the track's lowest point there (within the gap: a few frames)
+    contact = []
+    for n, f in enumerate(fits):
+        if f is not None:
+            contact.append((f.t_s, 1.5 * period))
+        elif n < len(found):
+            contact.append((t[found[n]], (bounce_fit.gap_periods(t, found[n]) + 2.5) * period))
+        else:
+            contact.append((math.inf, 0.0))
+    contact.append((t[found[2]], 1.5 * period) if len(found) > 2 else (math.inf, 0.0))
     last_seen = int(np.flatnonzero(seen)[-1])
     left_frame = tr.partial[last_seen] or last_seen < tr.n_frames - 2
     for n, f in enumerate(fits, 1):
         if f is None:
-            if left_frame:
+            gone = next((g for m, g in lost if m == n), None)
+            if gone is not None:
+                warnings.append(
+                    f"bounce {n} not measured: the ball was lost for {gone:.0f} frames at the contact "
+                    f"({contact[n - 1][0]:.3f} s); nothing is fitted across it: film with more light or "
+                    "more contrast between the ball and the court"
+                )
+            elif n <= len(found):
+                warnings.append(
+                    f"bounce {n} not measured: too few frames either side of the contact at "
+                    f"{contact[n - 1][0]:.3f} s; nothing is fitted across it"
+                )
+            elif left_frame:
                 warnings.append(
                     f"the ball left the frame at {last_seen / rate:.3f} s before bounce {n} (or right after it): "
                     "widen the view or move the camera back"
@@ -312,12 +343,20 @@ def _analyse(path, *, fps, ruler, ruler_m, scale, origin) -> VideoResult:
                 )
             break
 
-    launch = _launch(t, u, v, t_first, fits[0].t_s - period if fits[0] else math.inf, period)
+    (t_b1, margin1), (t_b2, margin2), (t_b3, margin3) = contact[:3]
+    launch = _launch(t, u, v, t_first, t_b1 - (period if fits[0] else margin1), period)
     speed = angle = None
+    crossed = launch is not None and launch[3] > max(SMOOTH_FLIGHT_PX, SMOOTH_FLIGHT_RADII * radius_px)
+    if crossed:
+        warnings.append(
+            f"the first flight does not follow one smooth curve (it strays {launch[3]:.1f} px from it): "
+            "a bounce in it was not found, so the launch and spin are not measured rather than fitted across it"
+        )
+        launch = None
     if launch is not None:
         speed = math.hypot(*launch[1]) / cal.px_per_m
         angle = math.degrees(math.atan2(launch[1][1], launch[1][0]))
-    else:
+    elif not crossed:
         warnings.append("too few frames of the first flight to measure the launch")
 
     # the first frame after the release (the first to differ may be later: a small move hides in noise)
@@ -325,19 +364,18 @@ def _analyse(path, *, fps, ruler, ruler_m, scale, origin) -> VideoResult:
     if launch is not None and origin_source == "rest":
         launch_frame = min(tr.launch_frame, int(math.floor(launch[0] * rate)) + 1)
     forward_sign = 1.0 if cal.forward[0] >= 0 else -1.0
-    t_b1 = fits[0].t_s if fits[0] else math.inf
-    t_b2 = fits[1].t_s if fits[1] else math.inf
-    in_flight1 = (t > t_first + period) & (t < t_b1 - 1.5 * period)
+    in_flight1 = (t > t_first + period) & (t < t_b1 - margin1)
+    if crossed:
+        in_flight1[:] = False
     spin1 = _spin(tr, idx[in_flight1], t[in_flight1], radius_px, forward_sign)
     spin2 = spin3 = None
-    if fits[0]:
-        in_flight2 = (t > t_b1 + 1.5 * period) & (t < t_b2 - 1.5 * period)
+    if fits[0]:  # each flight between two contacts, never across one
+        in_flight2 = (t > t_b1 + margin1) & (t < t_b2 - margin2)
         spin2 = _spin(tr, idx[in_flight2], t[in_flight2], radius_px, forward_sign)
     if fits[1]:  # after the 2nd bounce, up to a 3rd: whether the ball slid through the 2nd
-        t_b3 = t[found[2]] if len(found) > 2 else math.inf
-        in_flight3 = (t > t_b2 + 1.5 * period) & (t < t_b3 - 1.5 * period)
+        in_flight3 = (t > t_b2 + margin2) & (t < t_b3 - margin3)
         spin3 = _spin(tr, idx[in_flight3], t[in_flight3], radius_px, forward_sign)
-    if spin1.hz is None:
+    if spin1.hz is None and not crossed:
         warnings.append(f"spin not measured: {spin1.why} (draw a black line around the ball)")
 
     bounce_docs = []

@@ -33,20 +33,40 @@ class BounceFit:
     frames: np.ndarray
 
 
+MAX_GAP_PERIODS = 3.0  # a longer gap in the track at a contact: the bounce is not measured
+
+
 def candidates(t, v, radius_px, span=4):
-    """Frame positions (indices into t) of the lowest points where the ball comes down and goes up again."""
+    """Frame positions (indices into t) of the lowest points where the ball comes down and goes up again.
+
+    A lowest point: no sample within span frame periods of it is lower, and the samples span to
+    3 span periods away on each side lie higher by half a radius (their median, so one noisy
+    frame at the contact cannot hide a bounce). Gaps in the track are allowed: `gap_periods`
+    tells how long the ball was lost at each.
+    """
+    period = _period(t)
     found = []
-    n = len(v)
-    for j in range(span, n - span):
-        if t[j + span] - t[j - span] > (2 * span + 0.5) * _period(t):
-            continue  # a gap in the track: not seen through the bounce
-        window = v[j - span : j + span + 1]
-        if v[j] != window.min():
+    for j in range(len(v)):
+        dt = t - t[j]
+        near = np.abs(dt) <= span * period + 1e-9
+        if v[j] != v[near].min():
             continue
-        if v[j - span] - v[j] > 0.5 * radius_px and v[j + span] - v[j] > 0.5 * radius_px:
-            if not found or j - found[-1] > 2 * span:
+        before = v[(dt < -span * period + 1e-9) & (dt >= -3 * span * period)]
+        after = v[(dt > span * period - 1e-9) & (dt <= 3 * span * period)]
+        if len(before) < 2 or len(after) < 2:
+            continue
+        if np.median(before) - v[j] > 0.5 * radius_px and np.median(after) - v[j] > 0.5 * radius_px:
+            if not found or t[j] - t[found[-1]] > 2 * span * period:
                 found.append(j)
     return found
+
+
+def gap_periods(t, j, span=4):
+    """The longest run of frames missing from the track within span frame periods of sample j, in periods."""
+    period = _period(t)
+    near = t[np.abs(t - t[j]) <= span * period + 1e-9]
+    steps = np.diff(np.r_[t[j] - span * period, near, t[j] + span * period]) if len(near) else [2 * span * period]
+    return float(max(max(steps) / period - 1.0, 0.0))
 
 
 def _period(t):

@@ -31,7 +31,7 @@ def plot(result, path):
     ax.plot(tr.x, tr.y, ".", ms=2.5, color="#00e5ff", label="track (ball centre per frame)")
     ax.plot(*origin, "+", ms=14, mew=2, color="white", label=f"origin ({result.origin_source})")
     if d["launch"] is not None:
-        _, _, (pu, pv, t0, t_end) = d["launch"]
+        _, _, (pu, pv, t0, t_end), _ = d["launch"]
         tau = np.linspace(0.0, t_end - t0, 100)
         ax.plot(*_image_points(cal, origin, np.polyval(pu, tau), np.polyval(pv, tau)), "-", lw=1.2, color="#ff9800")
     for n, fit in enumerate(d["fits"], 1):

@@ -217,6 +217,23 @@ def _edge_radius(cv2, pixels, ref, centre, rough):
     return float(np.median(edges)) if len(edges) > rows // 3 else rough
 
 
+def _without_threads(cv2, mask, radius_px):
+    """The mask with thin threads cut off (kept: its largest part), or None if nothing ball-like is left.
+
+    At the contact the ball sits on the court's edge and on the ruler: compression's shimmer along
+    those sharp edges joins the silhouette as a thread a pixel or two thick, which pulls the
+    centroid and may reach the crop's edge. An opening by a disc a third of the ball's size cuts
+    such threads and leaves a round silhouette as it is.
+    """
+    size = max(3, int(round(0.6 * radius_px)) | 1) if radius_px else 3
+    opened = cv2.morphologyEx(mask, cv2.MORPH_OPEN, cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (size, size)))
+    n, labels, stats, _ = cv2.connectedComponentsWithStats(opened, connectivity=8)
+    if n < 2:
+        return None
+    best = 1 + int(np.argmax(stats[1:, cv2.CC_STAT_AREA]))
+    return (labels == best).astype(np.uint8)
+
+
 def _centroid(cv2, mask):
     m = cv2.moments(mask, binaryImage=True)
     if m["m00"] <= 0:
@@ -285,7 +302,8 @@ def track(cap, first) -> Track:
             mask = _silhouette(cv2, crop.pixels, scene[y0:y1, x0:x1], crop.gain, full_threshold, close_px)
             if mask is None:
                 continue
-            c = _centroid(cv2, mask)
+            mask = _without_threads(cv2, mask, result.rest_radius_px)
+            c = _centroid(cv2, mask) if mask is not None else None
             if c is None or c[2] < 6:
                 continue
             centre = np.array([x0 + c[0], y0 + c[1]])

@@ -188,7 +188,8 @@ def session_measure(options, name, folder, video_ruler, video_ruler_m, video_sca
     """Analyse a folder of a session's shot videos and store each in the shot log.
 
     Videos are matched to the session's fired shots by the shot number in their file names
-    (shot7.mp4 is `shot 7` of `session run`), else in order: names sorted, shots as fired.
+    (shot7.mp4, shot_07, s07 or #7 is `shot 7` of `session run`; a camera's C0007 is not),
+    else in order: names sorted, shots as fired.
     The list is shown before anything is written. A shot fired but not yet measured takes the
     video's 2nd bounce, 1st bounce and spin; a measured shot keeps its typed numbers (unless
     --replace) and gains the video and its analysis (e_y, friction) for `rig report`.
@@ -202,7 +203,7 @@ def session_measure(options, name, folder, video_ruler, video_ruler_m, video_sca
     from spinrig.host.cli.output import table
     from spinrig.host.experiment.shotlog import ShotLog
     from spinrig.host.experiment.video.export import mu_text
-    from spinrig.host.experiment.video.shots import analyse_shot, match, videos_in
+    from spinrig.host.experiment.video.shots import analyse_shot, ball_scale_warning, match, videos_in
 
     kwargs = analysis_options(video_ruler, video_ruler_m, video_scale, video_fps)
     if not folder.is_dir():
@@ -217,6 +218,9 @@ def session_measure(options, name, folder, video_ruler, video_ruler_m, video_sca
         if not fired:
             raise BadInput(f"session {name} has no fired shots to match videos to: run it first (rig session run)")
         pairs, how = match(videos, fired)
+        warning = ball_scale_warning(kwargs)
+        if warning:
+            click.echo(warning, err=True)
         rows, done = [], []
         for video, shot in pairs:
             if not quiet:

@@ -138,6 +138,7 @@ class CampaignRun:
     ):
         self.log, self.session, self.rig = log, session, rig
         self.operator, self.screen, self.progress = operator, screen, progress
+        self._warned_ball_scale = False  # said once, at the first video entry
         self.settings = settings
         self.counts = {"measured": 0, "skipped": 0, "redone": 0}
         self.skipped_now = set()  # with --include-skipped, a slot skipped again is not re-offered
@@ -481,8 +482,12 @@ class CampaignRun:
         if path is None:
             return parse_distance(text, ruler_m=self.settings.ruler_m)
         from spinrig.host.base.errors import RigError
-        from spinrig.host.experiment.video.shots import analyse_shot
+        from spinrig.host.experiment.video.shots import analyse_shot, ball_scale_warning
 
+        warning = ball_scale_warning(self.settings.video_options)
+        if warning and not self._warned_ball_scale:
+            self._warned_ball_scale = True
+            self.screen.say(warning)
         self.screen.say(f"  analysing {path} ...")
         try:
             return analyse_shot(path, self.settings.video_options)

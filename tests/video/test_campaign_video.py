@@ -222,3 +222,76 @@ def test_calibrate_can_hold_e_y_and_mu_at_the_videos_values(essay_with_videos):
 def test_calibrate_video_bounce_without_videos_exits_2(xdg):
     rig_json("--json", "session", "import", "--essay", "essay")
     assert "no shot measured from video" in one_line_error(rig("calibrate", "essay", "--video-bounce"), 2)
+
+
+def test_camera_numbers_in_file_names_are_no_shot_numbers(xdg):
+    from pathlib import Path
+
+    from spinrig.host.experiment.video.shots import match
+
+    _fired_session("cam", list(range(-9, 1)), [3.0] * 10)  # ten shots
+    shots = logged_shots("cam")
+    camera = [Path(f"C{n:04d}.MP4") for n in range(3, 11)]  # a camera's own numbering, unique and in range
+    pairs, how = match(camera, shots)
+    assert how.startswith("in order") and [s.position + 1 for _, s in pairs] == list(range(1, 9))
+    for names, numbers in (
+        (["shot7.mp4", "shot3.mp4"], [7, 3]),
+        (["shot_07.mp4", "shot_03.mp4"], [7, 3]),
+        (["s07.mp4", "s03.mp4"], [7, 3]),
+        (["take #7.mp4", "take #3.mp4"], [7, 3]),
+        (["C0009_shot7.mp4", "C0005_shot3.mp4"], [7, 3]),  # the shot's number, not the camera's
+    ):
+        pairs, how = match([Path(n) for n in names], shots)
+        assert "shot number" in how, names
+        assert {v.name: s.position + 1 for v, s in pairs} == dict(zip(names, numbers))
+
+
+BALL_SCALE = "warning: no --video-ruler: scale from the ball's size"
+FIX = "--video-ruler X1,Y1,X2,Y2 --video-ruler-m 1m"
+
+
+@pytest.mark.slow
+def test_session_measure_without_a_ruler_warns_once_and_stores_the_scale_source(xdg, clip, tmp_path):
+    back = clip("backspin", spin_hz=-9.0, fit_until_m=3.7)
+    _fired_session("unruled", [-9, 12], [None, None])
+    folder = tmp_path / "clips"
+    folder.mkdir()
+    for n in (1, 2):
+        shutil.copy(back["file"], folder / f"shot{n}.mp4")
+    result = rig("session", "measure", "unruled", folder, "--yes", "--json")
+    assert result.exit_code == 0, result.stderr
+    (line,) = [w for w in result.stderr.splitlines() if "warning" in w]  # once, for both videos
+    assert line.startswith(BALL_SCALE) and line.endswith(FIX)
+    assert [s.video()["scale_source"] for s in logged_shots("unruled")] == ["ball", "ball"]
+
+    _fired_session("ruled", [-9], [None])
+    ruled = rig("session", "measure", "ruled", folder, *video_args(back), "--yes", "--json")
+    assert ruled.exit_code == 0 and "warning" not in ruled.stderr
+    assert logged_shots("ruled")[0].video()["scale_source"] == "ruler"
+
+
+@pytest.mark.slow
+def test_session_run_without_a_ruler_warns_once_at_the_first_video(xdg, firmware_elf, clip):
+    from pty_operator import PtyOperator
+    from test_session_run import fire
+
+    if not default_binary().exists():
+        pytest.fail(f"{default_binary()} is missing: run `make emulator`")
+    truth = clip("backspin", spin_hz=-9.0, fit_until_m=3.7)
+    rig_json("--json", "session", "new", "unruled-run", "--spins", "-9", "--trials", "1")
+    op = PtyOperator("--port", "emu://", "session", "run", "unruled-run")
+    try:
+        fire(op)
+        op.send("video:/no/such/clip.mp4\r")
+        op.expect(BALL_SCALE + r".*" + FIX + "\r?\n")
+        op.expect(r"refused: .*type the distance instead")
+        op.send(f"video:{truth['file']}\r")
+        op.expect(r"2nd bounce\s+\d\.\d{4} m", timeout=120)
+        op.expect(r"use the video's .*: $")
+        op.send("\r")
+        op.expect(r"logged -9 Hz trial 1")
+        assert op.wait() == 0
+    finally:
+        op.close()
+    assert op.text.count(BALL_SCALE) == 1
+    assert logged_shots("unruled-run")[0].video()["scale_source"] == "ball"

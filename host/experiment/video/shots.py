@@ -10,7 +10,8 @@ from pathlib import Path
 from spinrig.host.base.errors import NotMeasured
 
 VIDEO_SUFFIXES = (".mp4", ".mov", ".avi", ".mkv", ".m4v")
-_NUMBER = re.compile(r"(\d+)")
+# a shot's number as a name gives it: shot7, shot_07, shot-7, "shot 7", s07, #7 (not a camera's C0007)
+_SHOT_NUMBER = re.compile(r"(?:(?<![a-z])(?:shot|s)|#)[ _-]?0*(\d+)(?!\d)", re.IGNORECASE)
 
 
 @dataclass(frozen=True)
@@ -28,6 +29,17 @@ class VideoShot:
     def measured(self) -> dict:
         r = self.result
         return {"distance_m": r.second_bounce_m, "first_bounce_m": r.first_bounce_m, "spin_hz": r.spin_hz}
+
+
+def ball_scale_warning(video_options: dict) -> str | None:
+    """The one line said once before videos are measured without a ruler or scale; None with one.
+
+    Without them every video's scale comes from the ball's size (its stored analysis says
+    `scale_source` "ball"), a few per cent uncertain: its distances are estimates, not measurements.
+    """
+    if video_options.get("ruler") is not None or video_options.get("scale") is not None:
+        return None
+    return "warning: no --video-ruler: scale from the ball's size (+-2-3 %): give --video-ruler X1,Y1,X2,Y2 --video-ruler-m 1m"
 
 
 def plot_path_for(video: Path) -> Path:
@@ -66,12 +78,12 @@ def videos_in(folder) -> list[Path]:
 
 
 def match(videos: list[Path], shots: list) -> tuple[list[tuple[Path, object]], str]:
-    """(video, shot) pairs and how they were matched: by the shot number in every file name
-    (its last number, the `shot N` of `session run`), else in order of name to the shots in
-    firing order."""
+    """(video, shot) pairs and how they were matched: by the shot number every file name gives
+    (`shot7`, `shot_07`, `s07`, `#7`: its last such, the `shot N` of `session run`), else in order
+    of name to the shots in firing order. Other numbers (a camera's C0003) are no shot number."""
     by_number = {}
     for video in videos:
-        numbers = _NUMBER.findall(video.stem)
+        numbers = _SHOT_NUMBER.findall(video.stem)
         if not numbers:
             break
         by_number.setdefault(int(numbers[-1]), []).append(video)

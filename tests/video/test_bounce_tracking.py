@@ -89,3 +89,23 @@ def test_a_first_flight_holding_an_unfound_bounce_is_not_fitted_as_one_flight():
     one = analysis._launch(t, u1 + noise(), v1 + noise(), 0.0, math.inf, 1 / 240)
     limit = max(analysis.SMOOTH_FLIGHT_PX, analysis.SMOOTH_FLIGHT_RADII * 6.0)
     assert one[3] < limit < crossed[3]
+
+
+@pytest.mark.parametrize("e_y", [0.35, 0.38])  # the 2nd bounce rises 2.6 and 3.5 px at 540p
+def test_a_shallow_second_bounce_at_540p_is_found(clip, e_y):
+    truth = clip("shallow", spin_hz=-9.0, e_y=e_y)
+    apex_px = truth["bounces"][1]["vy_out"] ** 2 / (2 * 9.81) * truth["px_per_m"]
+    assert apex_px < 4
+    doc = measured(truth)
+    assert doc["second_bounce_m"] is not None, doc["warnings"]
+    assert abs(doc["second_bounce_m"] - truth["second_bounce_m"]) * 1000 < 6.0
+    assert abs(doc["first_bounce_m"] - truth["first_bounce_m"]) * 1000 < 6.0
+    assert abs(doc["spin_after_hz"] - truth["spin_after_hz"]) < 0.02 * abs(truth["spin_after_hz"])
+
+
+def test_a_second_bounce_too_shallow_to_see_is_blamed_on_the_resolution(clip):
+    truth = clip("shallow", spin_hz=-9.0, e_y=0.3)  # rises 1.4 px
+    doc = measured(truth)
+    assert doc["second_bounce_m"] is None and doc["first_bounce_m"] is not None
+    (why,) = [w for w in doc["warnings"] if "bounce 2" in w]
+    assert "too little" in why and "resolution (540 px high)" in why and "record longer" not in why

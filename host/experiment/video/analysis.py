@@ -144,6 +144,22 @@ def _moving_origin(t, u, v, t_bounce, first_seen, period):
     return shift, unc, "frame-0" if first_seen <= 1 else "first-seen"
 
 
+def _back_down(t, v, found, n, period):
+    """When the ball, after bounce n - 1 (found), was back down at its contact level with the clip
+    going on a few frames more (a bounce there too shallow to find); None otherwise."""
+    if n < 2 or len(found) < n - 1:
+        return None
+    j = found[n - 2]
+    after = t > t[j] + 4 * period
+    if not after.any():
+        return None
+    top = int(np.argmax(np.where(after, v, -np.inf)))
+    down = np.flatnonzero((t > t[top]) & (v < v[j] + 1.0))
+    if v[top] - v[j] < 2.0 or not len(down) or t[-1] - t[down[0]] < 4 * period:
+        return None
+    return float(t[down[0]])
+
+
 def _spin(tr, frames_idx, t, radius_px, forward_sign):
     angles, elong = [], []
     for i in frames_idx:
@@ -296,6 +312,7 @@ def _analyse(path, *, fps, ruler, ruler_m, scale, origin) -> VideoResult:
     lo = t_first + 0.5 * period
     for n, j in enumerate(found[:2]):
         hi = 0.5 * (t[j] + t[found[n + 1]]) if n + 1 < len(found) else math.inf
+        hi = min(hi, bounce_fit.landing(t, v, j))  # an unfound next bounce: not fitted across either
         gap = bounce_fit.gap_periods(t, j)
         if gap > bounce_fit.MAX_GAP_PERIODS:
             fits.append(None)
@@ -330,6 +347,12 @@ def _analyse(path, *, fps, ruler, ruler_m, scale, origin) -> VideoResult:
                 warnings.append(
                     f"bounce {n} not measured: too few frames either side of the contact at "
                     f"{contact[n - 1][0]:.3f} s; nothing is fitted across it"
+                )
+            elif _back_down(t, v, found, n, period) and not left_frame:
+                warnings.append(
+                    f"bounce {n} not found: the ball was back on the court at {_back_down(t, v, found, n, period):.3f} s "
+                    f"with the clip going on, but rose too little after it to be seen at this resolution "
+                    f"({info.height} px high): film closer or at a higher resolution"
                 )
             elif left_frame:
                 warnings.append(

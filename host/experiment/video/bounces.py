@@ -33,15 +33,19 @@ class BounceFit:
     frames: np.ndarray
 
 
-MAX_GAP_PERIODS = 3.0  # a longer gap in the track at a contact: the bounce is not measured
+MAX_GAP_PERIODS = 3.0
+# the least rise after a lowest point that makes it a bounce (the fall before it must be half a
+# radius): a shallow 2nd bounce rises a few pixels at 540p; a track's noise (0.3-0.4 px a frame,
+# less in a median of several) and a rolling ball's stay well below it
+SHALLOW_RISE_PX = 1.5  # a longer gap in the track at a contact: the bounce is not measured
 
 
 def candidates(t, v, radius_px, span=4):
     """Frame positions (indices into t) of the lowest points where the ball comes down and goes up again.
 
     A lowest point: no sample within span frame periods of it is lower, and the samples span to
-    3 span periods away on each side lie higher by half a radius (their median, so one noisy
-    frame at the contact cannot hide a bounce). Gaps in the track are allowed: `gap_periods`
+    3 span periods away lie higher (their median, so one noisy frame at the contact cannot hide
+    a bounce): by half a radius before it, by SHALLOW_RISE_PX (or half a radius) after it. Gaps in the track are allowed: `gap_periods`
     tells how long the ball was lost at each.
     """
     period = _period(t)
@@ -55,10 +59,24 @@ def candidates(t, v, radius_px, span=4):
         after = v[(dt > span * period - 1e-9) & (dt <= 3 * span * period)]
         if len(before) < 2 or len(after) < 2:
             continue
-        if np.median(before) - v[j] > 0.5 * radius_px and np.median(after) - v[j] > 0.5 * radius_px:
+        rise = min(0.5 * radius_px, SHALLOW_RISE_PX)
+        if np.median(before) - v[j] > 0.5 * radius_px and np.median(after) - v[j] > rise:
             if not found or t[j] - t[found[-1]] > 2 * span * period:
                 found.append(j)
     return found
+
+
+def landing(t, v, j):
+    """When the ball, having risen from the contact at sample j, is back down near it (inf: not
+    within WINDOW_S): after a shallow bounce the next comes soon, and no flight is fitted across it."""
+    after = (t > t[j]) & (t < t[j] + WINDOW_S)
+    if not after.any():
+        return math.inf
+    ts, vs = t[after], v[after]
+    top = int(np.argmax(vs))
+    rise = vs[top] - v[j]
+    down = np.flatnonzero(vs[top:] < v[j] + 0.1 * rise)
+    return float(ts[top + down[0]]) if rise > 0 and len(down) else math.inf
 
 
 def gap_periods(t, j, span=4):

@@ -141,24 +141,30 @@ def collect(cap, first):
 def _ghost(blobs, k):
     """(centre, frames) of the blob that stays put from some frame to the end: where the ball rested.
 
-    Of the places where blobs recur, the one present in most frames from its first appearance
-    on (a ghost never goes away, shimmer comes and goes), and the biggest of those.
+    Of the places where blobs recur, those present in most frames from their first appearance
+    on (a ghost never goes away, shimmer comes and goes); of those at least half the biggest's
+    size, the first to appear.
     """
     points = [(i, c, a) for i, frame_blobs in enumerate(blobs) for c, a in frame_blobs]
     if not points:
         return None, []
     centres = np.array([c for _, c, _ in points])
-    best, best_key, best_frames = None, None, []
+    places = []
     for c in centres[:: max(1, len(centres) // 300)]:
         near = np.linalg.norm(centres - c, axis=1) < 1.5 * k
         frames_with = sorted({points[j][0] for j in np.flatnonzero(near)})
         span = len(blobs) - frames_with[0]
         if len(frames_with) < max(12, len(blobs) // 4) or len(frames_with) < 0.8 * span:
             continue
-        key = np.mean([points[j][2] for j in np.flatnonzero(near)])
-        if best_key is None or key > best_key:
-            best, best_key, best_frames = centres[near].mean(axis=0), key, frames_with
-    return best, best_frames
+        area = np.mean([points[j][2] for j in np.flatnonzero(near)])
+        places.append((frames_with[0], -area, centres[near].mean(axis=0), frames_with))
+    if not places:
+        return None, []
+    # ball-sized places (not shimmer); of those the first to appear: a ball that comes to rest in
+    # view at the end of the clip is a ghost too, but the launcher's appears as soon as it flies
+    biggest = max(-p[1] for p in places)
+    first = min((p for p in places if -p[1] >= 0.5 * biggest), key=lambda p: (p[0], p[1]))
+    return first[2], first[3]
 
 
 def _largest_filled(cv2, diff, threshold, close_px):

@@ -109,3 +109,13 @@ def test_a_second_bounce_too_shallow_to_see_is_blamed_on_the_resolution(clip):
     assert doc["second_bounce_m"] is None and doc["first_bounce_m"] is not None
     (why,) = [w for w in doc["warnings"] if "bounce 2" in w]
     assert "too little" in why and "resolution (540 px high)" in why and "record longer" not in why
+
+
+def test_a_campaign_video_without_its_second_bounce_gives_the_reason(clip):
+    from spinrig.host.base.errors import NotMeasured
+    from spinrig.host.experiment.video.shots import analyse_shot
+
+    truth = clip("shallow", spin_hz=-9.0, e_y=0.3)
+    (x1, y1), (x2, y2) = truth["ruler_px"]
+    with pytest.raises(NotMeasured, match=r"bounce 2 not found: .*resolution \(540 px high\)"):
+        analyse_shot(truth["file"], {"ruler": (x1, y1, x2, y2), "ruler_m": truth["ruler_m"]}, plot=False)

@@ -56,7 +56,8 @@ def analyse_shot(path, video_options: dict, plot: bool = True) -> VideoShot:
     path = Path(path).expanduser()
     result = analyse(path, **video_options)
     if result.second_bounce_m is None:
-        why = next((w for w in result.warnings if "not seen:" in w or "left the frame" in w), "no 2nd bounce found")
+        said = ("not seen:", "not found:", "not measured:", "left the frame")
+        why = next((w for w in result.warnings if any(s in w for s in said)), "no 2nd bounce found")
         raise NotMeasured(f"{path}: {why}")
     picture = None
     if plot:

@@ -141,24 +141,30 @@ def collect(cap, first):
 def _ghost(blobs, k):
     """(centre, frames) of the blob that stays put from some frame to the end: where the ball rested.
 
-    Of the places where blobs recur, the one present in most frames from its first appearance
-    on (a ghost never goes away, shimmer comes and goes), and the biggest of those.
+    Of the places where blobs recur, those present in most frames from their first appearance
+    on (a ghost never goes away, shimmer comes and goes); of those at least half the biggest's
+    size, the first to appear.
     """
     points = [(i, c, a) for i, frame_blobs in enumerate(blobs) for c, a in frame_blobs]
     if not points:
         return None, []
     centres = np.array([c for _, c, _ in points])
-    best, best_key, best_frames = None, None, []
+    places = []
     for c in centres[:: max(1, len(centres) // 300)]:
         near = np.linalg.norm(centres - c, axis=1) < 1.5 * k
         frames_with = sorted({points[j][0] for j in np.flatnonzero(near)})
         span = len(blobs) - frames_with[0]
         if len(frames_with) < max(12, len(blobs) // 4) or len(frames_with) < 0.8 * span:
             continue
-        key = np.mean([points[j][2] for j in np.flatnonzero(near)])
-        if best_key is None or key > best_key:
-            best, best_key, best_frames = centres[near].mean(axis=0), key, frames_with
-    return best, best_frames
+        area = np.mean([points[j][2] for j in np.flatnonzero(near)])
+        places.append((frames_with[0], -area, centres[near].mean(axis=0), frames_with))
+    if not places:
+        return None, []
+    # ball-sized places (not shimmer); of those the first to appear: a ball that comes to rest in
+    # view at the end of the clip is a ghost too, but the launcher's appears as soon as it flies
+    biggest = max(-p[1] for p in places)
+    first = min((p for p in places if -p[1] >= 0.5 * biggest), key=lambda p: (p[0], p[1]))
+    return first[2], first[3]
 
 
 def _largest_filled(cv2, diff, threshold, close_px):
@@ -215,6 +221,23 @@ def _edge_radius(cv2, pixels, ref, centre, rough):
         a, b = row[k - 1], row[k]
         edges.append(r[k - 1] + (a - level) / (a - b) * (r[k] - r[k - 1]) if a != b else r[k])
     return float(np.median(edges)) if len(edges) > rows // 3 else rough
+
+
+def _without_threads(cv2, mask, radius_px):
+    """The mask with thin threads cut off (kept: its largest part), or None if nothing ball-like is left.
+
+    At the contact the ball sits on the court's edge and on the ruler: compression's shimmer along
+    those sharp edges joins the silhouette as a thread a pixel or two thick, which pulls the
+    centroid and may reach the crop's edge. An opening by a disc a third of the ball's size cuts
+    such threads and leaves a round silhouette as it is.
+    """
+    size = max(3, int(round(0.6 * radius_px)) | 1) if radius_px else 3
+    opened = cv2.morphologyEx(mask, cv2.MORPH_OPEN, cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (size, size)))
+    n, labels, stats, _ = cv2.connectedComponentsWithStats(opened, connectivity=8)
+    if n < 2:
+        return None
+    best = 1 + int(np.argmax(stats[1:, cv2.CC_STAT_AREA]))
+    return (labels == best).astype(np.uint8)
 
 
 def _centroid(cv2, mask):
@@ -285,7 +308,8 @@ def track(cap, first) -> Track:
             mask = _silhouette(cv2, crop.pixels, scene[y0:y1, x0:x1], crop.gain, full_threshold, close_px)
             if mask is None:
                 continue
-            c = _centroid(cv2, mask)
+            mask = _without_threads(cv2, mask, result.rest_radius_px)
+            c = _centroid(cv2, mask) if mask is not None else None
             if c is None or c[2] < 6:
                 continue
             centre = np.array([x0 + c[0], y0 + c[1]])

@@ -283,6 +283,7 @@ static cmd_result_t cmd_hand(rig_t *rig, int argc, char **argv, json_t *j, char 
   j_str(j, "motor", mask == 1 ? "a" : "b");
   j_num(j, "turns", turns);
   j_num(j, "seconds", seconds);
+  j_num(j, "t", rig_seconds(rig, rig->avr->cycle));
   return CMD_OK;
 }
 

@@ -284,10 +284,13 @@ def test_a_hand_turns_the_shaft_through_its_turns_then_stops_it(probe, rig):
     probe.directions(IN3)
     rig.wait_sim(0.5)
     before = motors(rig)
-    rig.hand("a", -3, 1.5)  # backwards: a hand turns either way
+    started = rig.hand("a", -3, 1.5)["t"]  # backwards: a hand turns either way
     rig.wait_sim(0.75)
-    during = motors(rig)["a"]
-    assert during["hz"] == pytest.approx(-2.0, rel=1e-6) and during["hand_left_s"] == pytest.approx(0.75, abs=1e-3)
+    status = rig.status()
+    during = status["motors"]["a"]
+    assert during["hz"] == pytest.approx(-2.0, rel=1e-6)
+    # unpaced, the rig runs on between two commands: the hand's time is counted from its start
+    assert during["hand_left_s"] == pytest.approx(1.5 - (status["t"] - started), abs=1e-6)
     rig.wait_sim(1.0)
     after = motors(rig)
     assert after["a"]["hz"] == 0.0 and after["a"]["hand_left_s"] == 0.0

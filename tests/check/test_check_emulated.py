@@ -55,10 +55,10 @@ KINDS = (
 )
 
 
-def assert_found(run, faults):
+def assert_found(run, faults, checks=CHECKS):
     """Every fault fails its check with its fix, or is masked; nothing else fails, no other fix."""
     results = run.results()
-    assert tuple(results) == CHECKS, run.stdout
+    assert tuple(results) == checks, run.stdout
     failing = {name for name, result in results.items() if result == "FAIL"}
     swapped = "encoders_swapped" in faults
     expected_words = [SWAPPED_FIXES.get(f, FAULTS[f][1]) if swapped else FAULTS[f][1] for f in faults]
@@ -108,8 +108,12 @@ def test_each_wiring_fault_fails_its_check_with_its_fix(make_rig, env, fault):
 @pytest.mark.slow
 @pytest.mark.parametrize("pair", list(itertools.combinations(KINDS, 2)), ids="+".join)
 def test_two_wiring_faults_each_fail_their_check_or_are_masked(make_rig, env, pair):
+    # no wiring fault is the ppr check's (each single fault runs it above): the pairs leave it out,
+    # saving the coast to rest after the direction spin and the hand turns
+    wiring_checks = tuple(c for c in CHECKS if c != "ppr")
     emu = make_rig(wiring=pair)
-    assert_found(run_check(emu, "--yes", "--json", env=env, operator=Operator(emu)), pair)
+    only = ("--only", ",".join(wiring_checks))
+    assert_found(run_check(emu, "--yes", "--json", *only, env=env, operator=Operator(emu)), pair, wiring_checks)
 
 
 def spin_directions(emu, env):

@@ -204,19 +204,25 @@ def test_ctrl_c_in_tune_says_the_motors_were_stopped(emulated_rig, tmp_path):
     assert motor_duties(emu) == (0, 0)
 
 
-def test_kill_9_during_tune_leaves_the_telemetry_rate_to_be_restored_by_the_next_rig(rig, emulated_rig, tmp_path):
-    emu = emulated_rig()
+def tel_ms_around_a_killed_tune(emu, port, tmp_path):
+    """tel_ms (`rig --json config get`) before a `rig tune` on `port` killed -9 mid-run, and the
+    next `rig config get tel_ms` run (its CompletedProcess) after it."""
     env = rig_environment(tmp_path)
-    get = rig_command("--json", "--port", emu.port, "config", "get", "tel_ms")
+    get = rig_command("--json", "--port", port, "config", "get", "tel_ms")
     before = json.loads(subprocess.run(get, env=env, capture_output=True, text=True, check=True).stdout)
-    proc = spawn_rig(tmp_path, "--port", emu.port, "tune", "--levels", "250,450")
+    proc = spawn_rig(tmp_path, "--port", port, "tune", "--levels", "250,450")
     try:
         wait_for_tune_motion(emu)
         proc.kill()
         proc.wait()
     finally:
         proc.kill()
-    after = subprocess.run(get, env=env, capture_output=True, text=True)
+    return before, subprocess.run(get, env=env, capture_output=True, text=True)
+
+
+def test_kill_9_during_tune_leaves_the_telemetry_rate_to_be_restored_by_the_next_rig(rig, emulated_rig, tmp_path):
+    emu = emulated_rig()
+    before, after = tel_ms_around_a_killed_tune(emu, emu.port, tmp_path)
     assert after.returncode == 0, after.stderr
     assert json.loads(after.stdout) == before, "tune's telemetry rate stayed in the running config"
     assert "restored tel_ms" in after.stderr
@@ -269,18 +275,8 @@ class NetworkSerialPort:
 def test_kill_9_during_tune_on_a_network_port_leaves_the_telemetry_rate_to_be_restored(emulated_rig, tmp_path):
     emu = emulated_rig()
     network = NetworkSerialPort(emu.port)
-    env = rig_environment(tmp_path)
-    get = rig_command("--json", "--port", network.url, "config", "get", "tel_ms")
     try:
-        before = json.loads(subprocess.run(get, env=env, capture_output=True, text=True, check=True).stdout)
-        proc = spawn_rig(tmp_path, "--port", network.url, "tune", "--levels", "250,450")
-        try:
-            wait_for_tune_motion(emu)
-            proc.kill()
-            proc.wait()
-        finally:
-            proc.kill()
-        after = subprocess.run(get, env=env, capture_output=True, text=True)
+        before, after = tel_ms_around_a_killed_tune(emu, network.url, tmp_path)
     finally:
         network.close()
     assert after.returncode == 0, after.stderr
